@@ -1,0 +1,5 @@
+"""`python -m glassbot` is the `glassbot` command."""
+
+from glassbot.cli import main
+
+raise SystemExit(main())

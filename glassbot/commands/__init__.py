@@ -1,0 +1,1 @@
+"""One module per `glassbot` subcommand, each with `register(subparsers, common)`."""

@@ -1,0 +1,223 @@
+"""The configuration: YAML → frozen, validated structs, one section per part.
+
+Defaults are the paper's Table 1 and the hardware's factory settings. Every error names the file and
+the path of the offending key, e.g. ``glassbot.yaml: $.lidar.port: expected int, got str``.
+Look-up order: ``--config PATH``, then ``$GLASSBOT_CONFIG``, then ``/etc/glassbot/glassbot.yaml``,
+then the built-in defaults.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import msgspec
+import yaml
+
+from glassbot.fileio import atomic_write_text
+
+CONFIG_VERSION = 1
+SYSTEM_CONFIG = Path("/etc/glassbot/glassbot.yaml")
+ENV_VAR = "GLASSBOT_CONFIG"
+
+Port = Annotated[int, msgspec.Meta(ge=1, le=65535)]
+Positive = Annotated[float, msgspec.Meta(gt=0)]
+NonNegative = Annotated[float, msgspec.Meta(ge=0)]
+Count = Annotated[int, msgspec.Meta(ge=0)]
+
+
+class ConfigError(Exception):
+    """A config file that cannot be used; the message says where and what to fix."""
+
+
+class _Section(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only=True):
+    pass
+
+
+class Mount(_Section, frozen=True):
+    """Where the laser sits on the robot (robot frame: x forward, y left)."""
+
+    x: float = 0.021  # ARIA p3dx-sh LaserX, 21 mm ahead of the centre of rotation; measure yours
+    y: float = 0.0
+    theta: float = 0.0
+
+
+class LidarConfig(_Section, frozen=True):
+    host: str = "192.168.0.1"
+    port: Port = 2111
+    scan_frequency_hz: Literal[25, 50] = 25
+    angular_resolution_deg: float = 0.25  # 0.25 or 0.5
+    rssi: bool = True
+    # SOPAS access level 3 = "authorized client"; F4724744 is SICK's documented hash of "client".
+    access_level: Literal[2, 3, 4] = 3
+    password_hash: str = "F4724744"
+    connect_timeout_s: Positive = 5.0
+    request_timeout_s: Positive = 5.0
+    # A unit that was just powered takes up to ~30 s before it measures.
+    ready_timeout_s: Positive = 40.0
+    mount: Mount = msgspec.field(default_factory=Mount)
+
+    def __post_init__(self) -> None:
+        if self.angular_resolution_deg not in (0.25, 0.5):
+            raise ValueError(f"angular_resolution_deg must be 0.25 or 0.5, got {self.angular_resolution_deg}")
+
+
+class BaseConfig(_Section, frozen=True):
+    port: str = "/dev/ttyUSB0"  # a serial device, or tcp://host:8101 for a simulator
+    baud: Annotated[int, msgspec.Meta(gt=0)] = 9600
+    # Switch to a faster rate after connecting when the CONFIGpac allows it (0 = stay).
+    host_baud: Count = 0
+    subclass: Literal["p3dx", "p3dx-sh"] = "p3dx-sh"
+    max_v_m_s: Positive = 0.5
+    max_omega_rad_s: Positive = 1.0
+    # Without a new set_velocity() for this long the driver commands zero itself.
+    command_timeout_s: Positive = 0.5
+    connect_timeout_s: Positive = 5.0
+
+
+class MapperConfig(_Section, frozen=True):
+    """Table 1 of the paper, and the grid."""
+
+    resolution_m: Positive = 0.15
+    width_m: Positive = 50.0
+    height_m: Positive = 50.0
+    d_min_m: NonNegative = 0.5
+    d_max_m: Positive = 20.0
+    th_non_glass: Annotated[int, msgspec.Meta(ge=1)] = 5
+    th_glass: Annotated[int, msgspec.Meta(ge=1)] = 1
+    th_glass_surface: Annotated[int, msgspec.Meta(ge=1)] = 3
+    neighbor_r: Count = 1
+
+    def __post_init__(self) -> None:
+        if self.th_glass >= self.th_non_glass:
+            raise ValueError("th_glass must be below th_non_glass (Table 1: TH_glass < TH_non-glass)")
+        if self.d_min_m >= self.d_max_m:
+            raise ValueError("d_min_m must be below d_max_m")
+
+
+class PlannerConfig(_Section, frozen=True):
+    robot_radius_m: Positive = 0.26  # P3-DX
+    margin_m: NonNegative = 0.05
+    candidates_blocked: bool = True
+    unknown_free: bool = True
+
+
+class FollowerConfig(_Section, frozen=True):
+    max_v_m_s: Positive = 0.3
+    max_omega_rad_s: Positive = 0.8
+    accel_m_s2: Positive = 0.3
+    alpha_rad_s2: Positive = 1.5
+    rotate_in_place_rad: Positive = 0.6
+    waypoint_tolerance_m: Positive = 0.15
+    goal_tolerance_m: Positive = 0.15
+    slow_radius_m: Positive = 0.5
+
+
+class SafetyConfig(_Section, frozen=True):
+    stopping_distance_m: Positive = 0.35
+    stale_scan_periods: Positive = 3.0
+    stale_odometry_cycles: Positive = 3.0
+    reconnect_initial_s: Positive = 0.5
+    reconnect_max_s: Positive = 10.0
+
+
+class DaemonConfig(_Section, frozen=True):
+    # None: $RUNTIME_DIRECTORY/control.sock, else /run/glassbot/control.sock.
+    socket_path: str | None = None
+    # None: $STATE_DIRECTORY, else /var/lib/glassbot. The map is saved here.
+    state_dir: str | None = None
+    mission_timeout_s: Positive = 600.0
+    motion_threshold_m: NonNegative = 0.01
+    motion_threshold_rad: NonNegative = 0.01
+
+
+class SimConfig(_Section, frozen=True):
+    world: str = "env1"
+    seed: int = 0
+    rate: Positive = 1.0
+    lidar_port: Annotated[int, msgspec.Meta(ge=0, le=65535)] = 2111
+    base_port: Annotated[int, msgspec.Meta(ge=0, le=65535)] = 8101
+
+
+class Config(_Section, frozen=True):
+    version: Literal[1] = 1
+    lidar: LidarConfig = msgspec.field(default_factory=LidarConfig)
+    base: BaseConfig = msgspec.field(default_factory=BaseConfig)
+    mapper: MapperConfig = msgspec.field(default_factory=MapperConfig)
+    planner: PlannerConfig = msgspec.field(default_factory=PlannerConfig)
+    follower: FollowerConfig = msgspec.field(default_factory=FollowerConfig)
+    safety: SafetyConfig = msgspec.field(default_factory=SafetyConfig)
+    daemon: DaemonConfig = msgspec.field(default_factory=DaemonConfig)
+    sim: SimConfig = msgspec.field(default_factory=SimConfig)
+
+
+_MSGSPEC_ERROR = re.compile(r"^(?P<what>.*?)(?: - at `(?P<path>[^`]*)`)?$", re.DOTALL)
+
+
+def _explain(err: msgspec.ValidationError) -> str:
+    """msgspec's "Expected `int`, got `str` - at `$.lidar.port`" as "$.lidar.port: expected int, got str"."""
+    m = _MSGSPEC_ERROR.match(str(err))
+    assert m is not None  # the pattern matches any string
+    what = m["what"].replace("`", "")
+    what = what[:1].lower() + what[1:]
+    return f"{m['path'] or '$'}: {what}"
+
+
+def from_mapping(data: Any, source: str = "<config>") -> Config:
+    """Validate a parsed document (None = empty file = all defaults)."""
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{source}: $: expected a mapping of sections, got {type(data).__name__}")
+    try:
+        return msgspec.convert(data, Config, strict=True)
+    except msgspec.ValidationError as err:
+        raise ConfigError(f"{source}: {_explain(err)}") from None
+
+
+def load(path: str | os.PathLike[str]) -> Config:
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError(f"{p}: no such file") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise ConfigError(f"{p}: cannot read: {err}") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark is not None else ""
+        problem = getattr(err, "problem", None) or str(err)
+        raise ConfigError(f"{p}: not valid YAML{where}: {problem}") from None
+    return from_mapping(data, str(p))
+
+
+def resolve_path(explicit: str | os.PathLike[str] | None = None) -> Path | None:
+    """Which file to load: --config, then $GLASSBOT_CONFIG, then /etc/glassbot/glassbot.yaml, else None."""
+    if explicit is not None:
+        return Path(explicit)
+    env = os.environ.get(ENV_VAR)
+    if env:
+        return Path(env)
+    if SYSTEM_CONFIG.exists():
+        return SYSTEM_CONFIG
+    return None
+
+
+def load_effective(explicit: str | os.PathLike[str] | None = None) -> tuple[Config, Path | None]:
+    """The config in force and the file it came from (None: built-in defaults)."""
+    path = resolve_path(explicit)
+    if path is None:
+        return Config(), None
+    return load(path), path
+
+
+def to_yaml(config: Config) -> str:
+    return yaml.safe_dump(msgspec.to_builtins(config), sort_keys=False)
+
+
+def save(config: Config, path: str | os.PathLike[str]) -> None:
+    atomic_write_text(Path(path), to_yaml(config))

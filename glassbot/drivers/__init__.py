@@ -1,0 +1,1 @@
+"""Device drivers: sans-IO codecs (cola_a, arcos) and thin asyncio clients (sick_lms100, aria_p3dx)."""

@@ -1,0 +1,1 @@
+"""The simulation: a world with glass physics, the robot, and protocol-level emulators of both devices."""

@@ -1,0 +1,49 @@
+"""Suite-wide settings: asyncio debug mode, and a test fails when a callback blocks the loop."""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+from collections.abc import Iterator
+
+import pytest
+
+# A callback that holds the loop longer than this is a bug (a blocking call inside `async def`).
+# Generous, so that a loaded 2-core CI machine does not trip it; `time.sleep(1)` still does.
+SLOW_CALLBACK_S = 0.5
+
+
+def _debug_loop() -> asyncio.AbstractEventLoop:
+    loop = asyncio.new_event_loop()
+    loop.set_debug(True)
+    loop.slow_callback_duration = SLOW_CALLBACK_S
+    return loop
+
+
+def pytest_asyncio_loop_factories(config: pytest.Config, item: pytest.Item) -> dict[str, object]:
+    """Every asyncio test runs on a loop in debug mode."""
+    return {"debug": _debug_loop}
+
+
+class _SlowCallbacks(logging.Handler):
+    def __init__(self) -> None:
+        super().__init__(logging.WARNING)
+        self.records: list[str] = []
+
+    def emit(self, record: logging.LogRecord) -> None:
+        msg = record.getMessage()
+        if msg.startswith("Executing") and " took " in msg:
+            self.records.append(msg)
+
+
+@pytest.fixture(autouse=True)
+def _fail_on_blocked_loop() -> Iterator[None]:
+    handler = _SlowCallbacks()
+    logger = logging.getLogger("asyncio")
+    logger.addHandler(handler)
+    try:
+        yield
+    finally:
+        logger.removeHandler(handler)
+    if handler.records:
+        pytest.fail("the event loop was blocked:\n" + "\n".join(handler.records))

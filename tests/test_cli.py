@@ -1,0 +1,30 @@
+"""The command line's own behaviour: help, version, usage errors."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+from glassbot.cli import main
+
+
+def test_python_m_glassbot_is_the_same_command() -> None:
+    out = subprocess.run(
+        [sys.executable, "-m", "glassbot", "--help"], capture_output=True, text=True, check=True
+    )
+    assert "config" in out.stdout
+
+
+def test_unknown_command_is_a_usage_error(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as info:
+        main(["flyaway"])
+    assert info.value.code == 2
+    assert "invalid choice" in capsys.readouterr().err
+
+
+async def test_the_loop_runs_in_debug_mode() -> None:
+    import asyncio
+
+    assert asyncio.get_running_loop().get_debug()
