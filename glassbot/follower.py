@@ -1,0 +1,96 @@
+"""Waypoint following for a differential drive: rotate in place, then drive with heading correction.
+
+Pure: `command(pose, dt)` turns the current pose into (v, ω) for the next period, slowing near
+waypoints and the goal and respecting the configured speed and acceleration limits.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+from glassbot.config import FollowerConfig
+from glassbot.types import Pose2D, wrap_angle
+
+# Gain of the heading controller (rad/s per rad of error), and the least forward speed while driving,
+# below which a P3-DX barely overcomes its own friction.
+HEADING_GAIN = 1.5
+MIN_DRIVE_V = 0.05
+
+
+@dataclass(frozen=True, slots=True)
+class Command:
+    v: float
+    omega: float
+    arrived: bool = False
+
+
+class Follower:
+    def __init__(self, cfg: FollowerConfig) -> None:
+        self.cfg = cfg
+        self._waypoints: list[tuple[float, float]] = []
+        self._index = 0
+        self._v = 0.0
+        self._omega = 0.0
+
+    def set_path(self, waypoints: list[tuple[float, float]]) -> None:
+        """A new path (the first waypoint may be the start; it is skipped once reached)."""
+        self._waypoints = list(waypoints)
+        self._index = 0
+
+    @property
+    def waypoints_left(self) -> list[tuple[float, float]]:
+        return self._waypoints[self._index :]
+
+    def distance_left(self, pose: Pose2D) -> float:
+        left = self.waypoints_left
+        if not left:
+            return 0.0
+        total = math.hypot(left[0][0] - pose.x, left[0][1] - pose.y)
+        for (ax, ay), (bx, by) in itertools.pairwise(left):
+            total += math.hypot(bx - ax, by - ay)
+        return total
+
+    def reset_motion(self) -> None:
+        """The robot was stopped by someone else (safety): ramp up again from rest."""
+        self._v = 0.0
+        self._omega = 0.0
+
+    def command(self, pose: Pose2D, dt: float) -> Command:
+        cfg = self.cfg
+        # Skip the waypoints already reached; the last one (the goal) has its own tolerance.
+        while self._index < len(self._waypoints) - 1:
+            wx, wy = self._waypoints[self._index]
+            if math.hypot(wx - pose.x, wy - pose.y) > cfg.waypoint_tolerance_m:
+                break
+            self._index += 1
+        if not self._waypoints:
+            return self._limited(0.0, 0.0, dt, arrived=True)
+        gx, gy = self._waypoints[-1]
+        if (
+            self._index == len(self._waypoints) - 1
+            and math.hypot(gx - pose.x, gy - pose.y) <= cfg.goal_tolerance_m
+        ):
+            return self._limited(0.0, 0.0, dt, arrived=True)
+
+        tx, ty = self._waypoints[self._index]
+        error = wrap_angle(math.atan2(ty - pose.y, tx - pose.x) - pose.theta)
+        omega = max(-cfg.max_omega_rad_s, min(cfg.max_omega_rad_s, HEADING_GAIN * error))
+        if abs(error) > cfg.rotate_in_place_rad:
+            return self._limited(0.0, omega, dt)
+        # Slow down approaching the waypoint (the robot must turn there) and the goal; never faster
+        # than it can stop within the remaining distance.
+        to_target = math.hypot(tx - pose.x, ty - pose.y)
+        v = cfg.max_v_m_s * min(1.0, to_target / cfg.slow_radius_m)
+        v = min(v, math.sqrt(2.0 * cfg.accel_m_s2 * max(0.0, self.distance_left(pose))))
+        v *= max(0.0, math.cos(error))  # turn first when the error is large
+        v = max(MIN_DRIVE_V, v)
+        return self._limited(v, omega, dt)
+
+    def _limited(self, v: float, omega: float, dt: float, arrived: bool = False) -> Command:
+        dv = self.cfg.accel_m_s2 * dt
+        dw = self.cfg.alpha_rad_s2 * dt
+        self._v = max(self._v - dv, min(self._v + dv, v))
+        self._omega = max(self._omega - dw, min(self._omega + dw, omega))
+        return Command(self._v, self._omega, arrived)

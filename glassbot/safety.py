@@ -1,0 +1,104 @@
+"""Safety checks that hold the robot still: stale data, bumpers and stalls, obstacles too close.
+
+Pure functions of the latest data; the daemon calls `check()` before every command and commands zero
+whenever it returns a reason. The robot's own 2 s watchdog is the backstop behind this, never the plan.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from glassbot.config import Mount, SafetyConfig
+from glassbot.mapper.grid import CellClass, GridSpec
+from glassbot.types import LaserScan, Odometry, Pose2D
+
+# P3-DX footprint (ARIA p3dx.p): 425 mm wide, 210 mm from the centre to the front bumper.
+ROBOT_HALF_WIDTH_M = 0.2125
+ROBOT_FRONT_M = 0.21
+# Echoes closer than this to the sensor are the robot itself or dazzle, not an obstacle.
+SELF_RANGE_M = 0.05
+
+
+class Hold(enum.StrEnum):
+    """Why the robot is held still."""
+
+    NO_SCAN = "no_scan"
+    STALE_SCAN = "stale_scan"
+    NO_ODOMETRY = "no_odometry"
+    STALE_ODOMETRY = "stale_odometry"
+    BUMPER = "bumper"
+    STALL = "stall"
+    OBSTACLE_AHEAD = "obstacle_ahead"
+    MAPPED_OBSTACLE_AHEAD = "mapped_obstacle_ahead"
+
+
+@dataclass(frozen=True, slots=True)
+class Freshness:
+    scan_stamp: float | None
+    scan_period: float
+    odometry_stamp: float | None
+    odometry_period: float
+
+
+def stale(cfg: SafetyConfig, now: float, f: Freshness) -> Hold | None:
+    """Scans older than `stale_scan_periods` periods or SIPs older than `stale_odometry_cycles` cycles."""
+    if f.scan_stamp is None:
+        return Hold.NO_SCAN
+    if now - f.scan_stamp > cfg.stale_scan_periods * f.scan_period:
+        return Hold.STALE_SCAN
+    if f.odometry_stamp is None:
+        return Hold.NO_ODOMETRY
+    if now - f.odometry_stamp > cfg.stale_odometry_cycles * f.odometry_period:
+        return Hold.STALE_ODOMETRY
+    return None
+
+
+def base_fault(odo: Odometry) -> Hold | None:
+    if odo.bumped:
+        return Hold.BUMPER
+    if odo.stalled:
+        return Hold.STALL
+    return None
+
+
+def _stopping_box(cfg: SafetyConfig, v: float) -> tuple[float, float]:
+    """The box ahead of the robot (robot frame) that must be clear to drive forward at speed v."""
+    return ROBOT_FRONT_M + cfg.stopping_distance_m + 0.5 * v * v, ROBOT_HALF_WIDTH_M + 0.05
+
+
+def beam_ahead(cfg: SafetyConfig, scan: LaserScan, mount: Mount, v: float) -> bool:
+    """A raw echo inside the stopping box ahead (checked only when driving forward)."""
+    if v <= 0.0:
+        return False
+    r = scan.ranges.astype(np.float64)
+    a = scan.angles() + mount.theta
+    valid = r > SELF_RANGE_M
+    x = mount.x + r * np.cos(a)
+    y = mount.y + r * np.sin(a)
+    depth, half = _stopping_box(cfg, v)
+    inside = valid & (x > 0.0) & (x < depth) & (np.abs(y) < half)
+    return bool(inside.any())
+
+
+def mapped_obstacle_ahead(
+    cfg: SafetyConfig, classes: npt.NDArray[np.int8], grid: GridSpec, pose: Pose2D, v: float
+) -> bool:
+    """An OBSTACLE cell of the map inside the stopping box (glass the laser no longer sees)."""
+    if v <= 0.0:
+        return False
+    depth, half = _stopping_box(cfg, v)
+    step = grid.resolution / 2.0
+    c, s = math.cos(pose.theta), math.sin(pose.theta)
+    xs = np.arange(0.0, depth + 1e-9, step)
+    ys = np.arange(-half, half + 1e-9, step)
+    fx, fy = np.meshgrid(xs, ys)
+    wx = pose.x + c * fx - s * fy
+    wy = pose.y + s * fx + c * fy
+    rows, cols = grid.world_to_cells(wx.ravel(), wy.ravel())
+    ok = (rows >= 0) & (rows < grid.height) & (cols >= 0) & (cols < grid.width)
+    return bool((classes[rows[ok], cols[ok]] == CellClass.OBSTACLE).any())

@@ -1,0 +1,66 @@
+"""The follower drives a simulated unicycle to its goal within its limits."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import pytest
+
+from glassbot.config import FollowerConfig
+from glassbot.follower import Follower
+from glassbot.types import Pose2D, wrap_angle
+
+
+def _drive(
+    f: Follower, pose: Pose2D, dt: float = 0.04, steps: int = 3000
+) -> tuple[Pose2D, list[tuple[float, float]]]:
+    cmds: list[tuple[float, float]] = []
+    for _ in range(steps):
+        c = f.command(pose, dt)
+        cmds.append((c.v, c.omega))
+        if c.arrived:
+            break
+        th = pose.theta + c.omega * dt
+        pose = Pose2D(pose.x + c.v * dt * math.cos(th), pose.y + c.v * dt * math.sin(th), wrap_angle(th))
+    return pose, cmds
+
+
+def test_reaches_goal_through_waypoints_within_limits() -> None:
+    cfg = FollowerConfig()
+    f = Follower(cfg)
+    f.set_path([(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (-0.5, 1.5)])
+    end, cmds = _drive(f, Pose2D(0.0, 0.0, 0.0))
+    assert math.hypot(end.x + 0.5, end.y - 1.5) <= cfg.goal_tolerance_m
+    assert max(abs(v) for v, _ in cmds) <= cfg.max_v_m_s + 1e-9
+    assert max(abs(w) for _, w in cmds) <= cfg.max_omega_rad_s + 1e-9
+    dv = [abs(b[0] - a[0]) for a, b in itertools.pairwise(cmds)]
+    assert max(dv) <= cfg.accel_m_s2 * 0.04 + 1e-9
+
+
+def test_rotates_in_place_when_heading_error_is_large() -> None:
+    f = Follower(FollowerConfig())
+    f.set_path([(-2.0, 0.0)])
+    for _ in range(5):
+        c = f.command(Pose2D(0.0, 0.0, 0.0), 0.04)
+        assert c.v == 0.0
+        assert c.omega != 0.0
+
+
+def test_slows_near_the_goal() -> None:
+    cfg = FollowerConfig()
+    far, near = Follower(cfg), Follower(cfg)
+    far.set_path([(5.0, 0.0)])
+    near.set_path([(0.2, 0.0)])
+    for _ in range(200):  # long enough to reach cruising speed
+        v_far = far.command(Pose2D(), 0.04).v
+        v_near = near.command(Pose2D(), 0.04).v
+    assert v_far == pytest.approx(cfg.max_v_m_s)
+    assert v_near <= 0.5 * v_far
+
+
+def test_empty_path_is_arrived_and_still() -> None:
+    f = Follower(FollowerConfig())
+    c = f.command(Pose2D(), 0.04)
+    assert c.arrived
+    assert (c.v, c.omega) == (0.0, 0.0)

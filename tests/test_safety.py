@@ -1,0 +1,63 @@
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from glassbot import safety
+from glassbot.config import Mount, SafetyConfig
+from glassbot.mapper.grid import CellClass, GridSpec
+from glassbot.types import LaserScan, Odometry, Pose2D
+
+CFG = SafetyConfig()
+
+
+def _scan(ranges: np.ndarray) -> LaserScan:
+    return LaserScan(
+        ranges=ranges.astype(np.float32),
+        angle_min=-3 * math.pi / 4,
+        angle_increment=math.radians(0.25),
+        stamp=0.0,
+    )
+
+
+def test_stale_scans_and_odometry_hold_the_robot() -> None:
+    fresh = safety.Freshness(scan_stamp=10.0, scan_period=0.04, odometry_stamp=10.0, odometry_period=0.1)
+    assert safety.stale(CFG, 10.1, fresh) is None
+    assert safety.stale(CFG, 10.13, fresh) is safety.Hold.STALE_SCAN
+    late_odo = safety.Freshness(scan_stamp=10.3, scan_period=0.04, odometry_stamp=10.0, odometry_period=0.1)
+    assert safety.stale(CFG, 10.31, late_odo) is safety.Hold.STALE_ODOMETRY
+    assert safety.stale(CFG, 0.0, safety.Freshness(None, 0.04, None, 0.1)) is safety.Hold.NO_SCAN
+
+
+def test_bumper_and_stall() -> None:
+    base = Odometry(pose=Pose2D(), v=0.0, omega=0.0, stamp=0.0)
+    assert safety.base_fault(base) is None
+    assert safety.base_fault(Odometry(Pose2D(), 0, 0, 0, bumpers=(False, True))) is safety.Hold.BUMPER
+    assert safety.base_fault(Odometry(Pose2D(), 0, 0, 0, stalled=True)) is safety.Hold.STALL
+
+
+def test_beam_ahead_only_inside_the_box_and_only_when_driving() -> None:
+    mount = Mount(x=0.0)
+    clear = np.full(1081, 5.0)
+    assert not safety.beam_ahead(CFG, _scan(clear), mount, 0.3)
+    close = clear.copy()
+    close[540] = 0.4  # straight ahead, inside 0.21 + 0.35
+    assert safety.beam_ahead(CFG, _scan(close), mount, 0.3)
+    assert not safety.beam_ahead(CFG, _scan(close), mount, 0.0)  # turning in place is allowed
+    beside = clear.copy()
+    beside[540 + 360] = 0.4  # 90° left: not ahead
+    assert not safety.beam_ahead(CFG, _scan(beside), mount, 0.3)
+    no_echo = clear.copy()
+    no_echo[540] = 0.0
+    assert not safety.beam_ahead(CFG, _scan(no_echo), mount, 0.3)
+
+
+def test_mapped_obstacle_ahead() -> None:
+    grid = GridSpec(0.15, 40, 40, -3.0, -3.0)
+    classes = np.full(grid.shape, CellClass.FREE, dtype=np.int8)
+    assert not safety.mapped_obstacle_ahead(CFG, classes, grid, Pose2D(0, 0, 0), 0.3)
+    r, c = grid.world_to_cell(0.45, 0.0)
+    classes[r, c] = CellClass.OBSTACLE
+    assert safety.mapped_obstacle_ahead(CFG, classes, grid, Pose2D(0, 0, 0), 0.3)
+    assert not safety.mapped_obstacle_ahead(CFG, classes, grid, Pose2D(0, 0, math.pi), 0.3)
