@@ -121,6 +121,8 @@ class SafetyConfig(_Section, frozen=True):
     stale_odometry_cycles: Positive = 3.0
     reconnect_initial_s: Positive = 0.5
     reconnect_max_s: Positive = 10.0
+    # A mission fails when a device stays unreachable this long (the robot is held still meanwhile).
+    device_lost_timeout_s: Positive = 10.0
 
 
 class DaemonConfig(_Section, frozen=True):

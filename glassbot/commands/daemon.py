@@ -1,0 +1,46 @@
+"""`glassbot daemon`: run the mission loop in the foreground (systemd runs exactly this)."""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import sys
+from typing import Any
+
+from glassbot import config
+
+
+def register(sub: Any, common: argparse.ArgumentParser) -> None:
+    p = sub.add_parser("daemon", parents=[common], help="run the navigation daemon in the foreground")
+    p.add_argument(
+        "--socket",
+        metavar="PATH",
+        help="control socket (default: daemon.socket_path, "
+        "$RUNTIME_DIRECTORY/control.sock, /run/glassbot/control.sock)",
+    )
+    p.add_argument(
+        "--state-dir",
+        metavar="DIR",
+        help="where the map is saved (default: $STATE_DIRECTORY, /var/lib/glassbot)",
+    )
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from glassbot.daemon import Daemon, warm_up
+
+    try:
+        cfg, _ = config.load_effective(args.config)
+    except config.ConfigError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    warm_up(cfg)
+    daemon = Daemon(
+        cfg,
+        socket_path=Path(args.socket) if args.socket else None,
+        state_dir=Path(args.state_dir) if args.state_dir else None,
+    )
+    asyncio.run(daemon.run())
+    return 0

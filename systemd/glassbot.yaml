@@ -1,0 +1,32 @@
+# /etc/glassbot/glassbot.yaml — example configuration. Every key is optional; `glassbot config check`
+# prints the effective config and names any typo with its path. Units: metres, radians, seconds.
+version: 1
+lidar:
+  host: 192.168.0.1        # the LMS100's factory address
+  port: 2111               # CoLa-A (2112 answers in CoLa-B; glassbot speaks CoLa-A)
+  scan_frequency_hz: 25
+  angular_resolution_deg: 0.25
+  mount: {x: 0.021, y: 0.0, theta: 0.0}   # measure yours: laser centre relative to the wheel axle centre
+base:
+  port: /dev/ttyUSB0       # or /dev/p3dx with the udev rule
+  baud: 9600
+  subclass: p3dx-sh        # "p3dx" for the old H8 controller (DistConvFactor 0.485)
+mapper:                    # Table 1 of Jung et al. 2020
+  resolution_m: 0.15
+  th_non_glass: 5
+  th_glass: 1
+  th_glass_surface: 3
+  neighbor_r: 1
+  d_min_m: 0.5
+  d_max_m: 20.0
+planner:
+  robot_radius_m: 0.26
+  margin_m: 0.05
+  candidates_blocked: true
+follower:
+  max_v_m_s: 0.3
+  max_omega_rad_s: 0.8
+safety:
+  stopping_distance_m: 0.35
+daemon:
+  mission_timeout_s: 600
