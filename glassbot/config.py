@@ -89,12 +89,52 @@ class MapperConfig(_Section, frozen=True):
     th_glass: Annotated[int, msgspec.Meta(ge=1)] = 1
     th_glass_surface: Annotated[int, msgspec.Meta(ge=1)] = 3
     neighbor_r: Count = 1
+    # g(x) = x ** g_exponent, "a function emphasizing the extent of increase" (Table 1: g(x) = x).
+    g_exponent: Annotated[int, msgspec.Meta(ge=1, le=3)] = 1
+
+    # Readings of the pseudo-code where the paper is ambiguous: docs/algorithm.md, "Readings", gives
+    # the reason for each default. The defaults are the readings we hold most faithful.
+    # Alg. 1 line 24 `WDCMap(cell_n) <- 0`: "run" = at every run boundary, a new run starts counting
+    # at 0 (inside the moved branch instead is the same map: WDC is read only in moved scans);
+    # "scan" = WDC is a per-scan local map, cleared once before each scan, and line 24 is not used.
+    wdc_reset: Literal["run", "scan"] = "run"
+    # CELL_0: kept for the whole mapping run (condition 3: "detected regularly"), or only one scan.
+    cell0_persistent: bool = True
+    # CELL_neighbor(cell_{n-1}(t-1)): "beams" = the cells of beams n-1-r .. n-1+r of the previous
+    # scan (Table 1); "cells" = cells within r (Chebyshev) of that scan's cell_{n-1}.
+    neighbor_mode: Literal["beams", "cells"] = "beams"
+    # Alg. 2 line 17 searches cell_L1 in L[..NUM_CELLS-1]: the end cell itself is not a candidate.
+    search_includes_end: bool = False
+    # Alg. 2 stops after the first cell_L1 with SDC > 0 (INIT_CELL has then run to the end of L);
+    # False = every cell_L1 with SDC > 0 along the line is reinforced in turn.
+    alg2_first_only: bool = True
+    # Alg. 2 lines 10/12, garbled `->`/`=`: "subtract" (the text says "decreased") or "assign".
+    alg2_behind_op: Literal["subtract", "assign"] = "subtract"
+    # SDC is a count of detections: never below zero.
+    sdc_clamp_zero: bool = True
+    # The run that ends with the last beam of a scan is closed as if one more beam had no echo.
+    flush_last_run: bool = True
+    # Alg. 1 line 8 `P_R(t-1) != P_R(t)`: whether a turn on the spot counts as moving (Figure 18b:
+    # the map fills while the robot rotates before its first drive). Read by MotionGate.
+    moved_counts_rotation: bool = True
+    # Figure 9's rasterisation: "supercover" (every cell the segment crosses, 4-connected) or
+    # "bresenham" (8-connected; a ray can slip diagonally between two cells of a glass surface).
+    raster: Literal["supercover", "bresenham"] = "supercover"
+    # classify(): SDC >= sdc_obstacle_min is OBSTACLE, SDC >= sdc_candidate_min is CANDIDATE. The
+    # paper gives no numbers: one unit of evidence makes a candidate; as much as one opaque run of
+    # TH_non-glass beams adds (g(5) = 5) makes an obstacle.
+    sdc_candidate_min: Annotated[int, msgspec.Meta(ge=1)] = 1
+    sdc_obstacle_min: Annotated[int, msgspec.Meta(ge=1)] = 5
+    # RawMapper ("using only data from LRF"): a cell with at least this many echoes is an obstacle.
+    raw_min_hits: Annotated[int, msgspec.Meta(ge=1)] = 1
 
     def __post_init__(self) -> None:
         if self.th_glass >= self.th_non_glass:
             raise ValueError("th_glass must be below th_non_glass (Table 1: TH_glass < TH_non-glass)")
         if self.d_min_m >= self.d_max_m:
             raise ValueError("d_min_m must be below d_max_m")
+        if self.sdc_candidate_min > self.sdc_obstacle_min:
+            raise ValueError("sdc_candidate_min must not exceed sdc_obstacle_min")
 
 
 class PlannerConfig(_Section, frozen=True):
