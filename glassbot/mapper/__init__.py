@@ -1,5 +1,25 @@
 """Mapping: grid geometry, the paper's WDC/SDC mapper, the raw-LRF baseline, metrics, map files."""
 
+from glassbot.mapper.geometry import grid_around, sensor_pose
 from glassbot.mapper.grid import Cell, CellClass, GridSpec
+from glassbot.mapper.mapfile import load_layers, load_ros_map, save_layers, save_ros_map
+from glassbot.mapper.metrics import error_rate
+from glassbot.mapper.motion import MotionGate
+from glassbot.mapper.raw import RawMapper
+from glassbot.mapper.transparent import TransparentMapper
 
-__all__ = ["Cell", "CellClass", "GridSpec"]
+__all__ = [
+    "Cell",
+    "CellClass",
+    "GridSpec",
+    "MotionGate",
+    "RawMapper",
+    "TransparentMapper",
+    "error_rate",
+    "grid_around",
+    "load_layers",
+    "load_ros_map",
+    "save_layers",
+    "save_ros_map",
+    "sensor_pose",
+]
