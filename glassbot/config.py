@@ -156,13 +156,34 @@ class Config(_Section, frozen=True):
 _MSGSPEC_ERROR = re.compile(r"^(?P<what>.*?)(?: - at `(?P<path>[^`]*)`)?$", re.DOTALL)
 
 
-def _explain(err: msgspec.ValidationError) -> str:
-    """msgspec's "Expected `int`, got `str` - at `$.lidar.port`" as "$.lidar.port: expected int, got str"."""
+def explain(err: msgspec.ValidationError) -> str:
+    """msgspec's "Expected `int`, got `str` - at `$.lidar.port`" as "$.lidar.port: expected int, got str".
+
+    Shared by every YAML file glassbot validates (config, world files), so their errors read alike.
+    """
     m = _MSGSPEC_ERROR.match(str(err))
     assert m is not None  # the pattern matches any string
     what = m["what"].replace("`", "")
     what = what[:1].lower() + what[1:]
     return f"{m['path'] or '$'}: {what}"
+
+
+def read_yaml(path: str | os.PathLike[str], error: type[Exception] = ConfigError) -> Any:
+    """The parsed document of a YAML file; `error` (naming the file) when it cannot be read or parsed."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise error(f"{p}: no such file") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise error(f"{p}: cannot read: {err}") from None
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark is not None else ""
+        problem = getattr(err, "problem", None) or str(err)
+        raise error(f"{p}: not valid YAML{where}: {problem}") from None
 
 
 def from_mapping(data: Any, source: str = "<config>") -> Config:
@@ -174,25 +195,11 @@ def from_mapping(data: Any, source: str = "<config>") -> Config:
     try:
         return msgspec.convert(data, Config, strict=True)
     except msgspec.ValidationError as err:
-        raise ConfigError(f"{source}: {_explain(err)}") from None
+        raise ConfigError(f"{source}: {explain(err)}") from None
 
 
 def load(path: str | os.PathLike[str]) -> Config:
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ConfigError(f"{p}: no such file") from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise ConfigError(f"{p}: cannot read: {err}") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        mark = getattr(err, "problem_mark", None)
-        where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark is not None else ""
-        problem = getattr(err, "problem", None) or str(err)
-        raise ConfigError(f"{p}: not valid YAML{where}: {problem}") from None
-    return from_mapping(data, str(p))
+    return from_mapping(read_yaml(path), str(Path(path)))
 
 
 def resolve_path(explicit: str | os.PathLike[str] | None = None) -> Path | None:
