@@ -156,16 +156,18 @@ class Config(_Section, frozen=True):
 _MSGSPEC_ERROR = re.compile(r"^(?P<what>.*?)(?: - at `(?P<path>[^`]*)`)?$", re.DOTALL)
 
 
-def explain(err: msgspec.ValidationError) -> str:
+def explain(err: msgspec.ValidationError, root: str = "$") -> str:
     """msgspec's "Expected `int`, got `str` - at `$.lidar.port`" as "$.lidar.port: expected int, got str".
 
     Shared by every YAML file glassbot validates (config, world files), so their errors read alike.
+    `root` stands for `$` when the value validated sits deeper in a document (e.g. `$.drives.method1`).
     """
     m = _MSGSPEC_ERROR.match(str(err))
     assert m is not None  # the pattern matches any string
     what = m["what"].replace("`", "")
     what = what[:1].lower() + what[1:]
-    return f"{m['path'] or '$'}: {what}"
+    path = (m["path"] or "$").replace("$", root, 1)
+    return f"{path}: {what}"
 
 
 def read_yaml(path: str | os.PathLike[str], error: type[Exception] = ConfigError) -> Any:
