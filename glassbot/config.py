@@ -102,6 +102,9 @@ class PlannerConfig(_Section, frozen=True):
     margin_m: NonNegative = 0.05
     candidates_blocked: bool = True
     unknown_free: bool = True
+    # A start inside the inflation (robot against a wall) is led out to the nearest free cell no
+    # farther than this; beyond it the start counts as boxed in (docs/planner.md).
+    start_escape_m: NonNegative = 0.5
 
 
 class FollowerConfig(_Section, frozen=True):

@@ -1,0 +1,236 @@
+"""`plan(classes, start, goal)`: the whole replan, from the mapper's cell classes to waypoints in metres.
+
+Steps, each in its own module: policy (which classes block) → inflation by robot radius + margin →
+the wavefront of Algorithm 3 from the goal → descent from the start (Figure 10b) → pruning to the
+waypoints motion needs (Figure 10c). The result keeps both paths, as the paper does: the grid path
+to watch for new obstacles (`Plan.blocked_by`), the waypoints to drive.
+
+Policies (from `PlannerConfig`, see docs/planner.md):
+
+- which classes block: `glassbot.planner.policy` (OBSTACLE always, CANDIDATE when
+  ``candidates_blocked``, UNKNOWN unless ``unknown_free``);
+- a start or goal outside the grid: `OutsideGrid`;
+- a goal in a blocked cell or in the inflation around one: `GoalBlocked` (no silent moving of goals:
+  the operator asked for that point);
+- a start in a blocked cell: `StartBlocked`; a start in the inflation only (the robot pressed
+  against a wall) escapes to the nearest free cell within ``start_escape_m`` (`glassbot.planner.escape`),
+  else `StartBlocked`;
+- no path: `Unreachable`.
+
+Waypoints are cell centres, except the last, which is the exact goal; the start is not among them
+(the robot is there). ``length_m`` is the length of the polyline start → waypoints.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from glassbot.config import MapperConfig, PlannerConfig
+from glassbot.mapper.grid import Cell, GridSpec
+from glassbot.planner.descend import CellPath, descend_padded
+from glassbot.planner.errors import GoalBlocked, OutsideGrid, StartBlocked, Unreachable
+from glassbot.planner.escape import escape_path
+from glassbot.planner.inflate import disk_offsets, inflate_padded, inflation_radius_cells
+from glassbot.planner.layout import BoolGrid, CostGrid, interior, padded_blocked
+from glassbot.planner.policy import blocked_cells, blocking_table, why_blocked
+from glassbot.planner.prune import prune_padded
+from glassbot.planner.watch import first_blocked_cell
+from glassbot.planner.wavefront import wavefront_padded
+
+Point = tuple[float, float]
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Plan:
+    """A planned path: the grid path (to watch), the pruned waypoints in metres (to drive), its length."""
+
+    grid: GridSpec
+    start: Point
+    goal: Point
+    path: CellPath  # (N, 2) int32 rows, cols: every cell from the start cell to the goal cell
+    escape_cells: int  # leading cells of `path` inside the inflation (a start escape); usually 0
+    waypoint_cells: CellPath  # (M, 2) the pruned path, start cell and goal cell included
+    waypoints: tuple[Point, ...]  # metres; the start excluded, the last one the exact goal
+    length_m: float  # start → waypoints
+    costs: CostGrid  # (H, W) the wavefront, -1 where blocked or unreachable
+    blocked: BoolGrid  # (H, W) blocked after inflation
+    config: PlannerConfig
+    _table: BoolGrid = field(repr=False)
+    _disk: tuple[CellPath, CellPath] = field(repr=False)
+
+    @property
+    def cells(self) -> list[Cell]:
+        """The grid path as ``(row, col)`` tuples."""
+        return [(int(r), int(c)) for r, c in self.path]
+
+    def first_blocked(self, classes: npt.NDArray[np.int8], begin: int = 0) -> int:
+        """Index into `path` of the first cell from `begin` that `classes` blocks or inflates; -1: none."""
+        cls = np.ascontiguousarray(classes, dtype=np.int8)
+        if cls.shape != self.grid.shape:
+            raise ValueError(f"classes has shape {cls.shape}, the plan's grid is {self.grid.shape}")
+        rows = np.ascontiguousarray(self.path[:, 0])
+        cols = np.ascontiguousarray(self.path[:, 1])
+        disk_r, disk_c = self._disk
+        return int(first_blocked_cell(cls, self._table, rows, cols, disk_r, disk_c, self.escape_cells, begin))
+
+    def blocked_by(self, classes: npt.NDArray[np.int8], begin: int = 0) -> bool:
+        """True when the grid path from `begin` on is blocked (or inflated) in the newer map `classes`."""
+        return self.first_blocked(classes, begin) >= 0
+
+
+def _cell_of(grid: GridSpec, xy: Point, what: str) -> Cell:
+    x, y = float(xy[0]), float(xy[1])
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise OutsideGrid(f"{what} ({x}, {y}) is not a point", xy=(x, y), cell=(0, 0))
+    cell = grid.world_to_cell(x, y)
+    if not grid.contains(*cell):
+        x1 = grid.origin_x + grid.width * grid.resolution
+        y1 = grid.origin_y + grid.height * grid.resolution
+        raise OutsideGrid(
+            f"{what} ({x:.2f}, {y:.2f}) m is outside the map "
+            f"(x in [{grid.origin_x:.2f}, {x1:.2f}), y in [{grid.origin_y:.2f}, {y1:.2f}) m)",
+            xy=(x, y),
+            cell=cell,
+        )
+    return cell
+
+
+def _radius_text(config: PlannerConfig) -> str:
+    return (
+        f"{config.robot_radius_m + config.margin_m:.2f} m "
+        f"(robot radius {config.robot_radius_m:.2f} m + margin {config.margin_m:.2f} m)"
+    )
+
+
+def _centres(grid: GridSpec, cells: CellPath) -> list[Point]:
+    xs = grid.origin_x + (cells[:, 1] + 0.5) * grid.resolution
+    ys = grid.origin_y + (cells[:, 0] + 0.5) * grid.resolution
+    return list(zip(xs.tolist(), ys.tolist(), strict=True))
+
+
+def plan(
+    classes: npt.NDArray[np.int8],
+    start: Point,
+    goal: Point,
+    *,
+    grid: GridSpec | None = None,
+    config: PlannerConfig | None = None,
+) -> Plan:
+    """Plan from `start` to `goal` (world metres) over the mapper's `classes` (int8 `CellClass` array).
+
+    `grid` places the array in the world (default: 15 cm cells, origin at (0, 0)); `config` holds the
+    policies and the robot's radius (default: `PlannerConfig()`). Raises a `PlanError` subclass when
+    there is no plan (see the module docstring).
+    """
+    cfg = config if config is not None else PlannerConfig()
+    cls = np.asarray(classes)
+    if cls.ndim != 2:
+        raise ValueError(f"classes must be a 2-D array, got shape {cls.shape}")
+    g = grid if grid is not None else GridSpec(MapperConfig().resolution_m, cls.shape[1], cls.shape[0])
+    if cls.shape != g.shape:
+        raise ValueError(f"classes has shape {cls.shape}, the grid is {g.shape} (rows, cols)")
+    start_xy = (float(start[0]), float(start[1]))
+    goal_xy = (float(goal[0]), float(goal[1]))
+    s_cell = _cell_of(g, start_xy, "start")
+    g_cell = _cell_of(g, goal_xy, "goal")
+
+    raw = blocked_cells(cls, cfg)
+    inflated = inflate_padded(raw, inflation_radius_cells(cfg, g.resolution))
+
+    gr, gc = g_cell
+    if raw[gr, gc]:
+        raise GoalBlocked(
+            f"goal ({goal_xy[0]:.2f}, {goal_xy[1]:.2f}) m is inside an obstacle: "
+            f"cell {g_cell} is {why_blocked(int(cls[gr, gc]), cfg)}",
+            xy=goal_xy,
+            cell=g_cell,
+            in_inflation=False,
+        )
+    if inflated[gr + 1, gc + 1]:
+        raise GoalBlocked(
+            f"goal ({goal_xy[0]:.2f}, {goal_xy[1]:.2f}) m is inside the inflation: cell {g_cell} is "
+            f"within {_radius_text(cfg)} of a blocked cell",
+            xy=goal_xy,
+            cell=g_cell,
+            in_inflation=True,
+        )
+    sr, sc = s_cell
+    if raw[sr, sc]:
+        raise StartBlocked(
+            f"start ({start_xy[0]:.2f}, {start_xy[1]:.2f}) m is inside an obstacle: "
+            f"cell {s_cell} is {why_blocked(int(cls[sr, sc]), cfg)}",
+            xy=start_xy,
+            cell=s_cell,
+        )
+
+    costs = wavefront_padded(inflated, g_cell)
+
+    def unreachable(detail: str) -> Unreachable:
+        return Unreachable(
+            f"goal ({goal_xy[0]:.2f}, {goal_xy[1]:.2f}) m cannot be reached from start "
+            f"({start_xy[0]:.2f}, {start_xy[1]:.2f}) m: {detail}",
+            start=start_xy,
+            goal=goal_xy,
+        )
+
+    escape: CellPath | None = None
+    descent_start = s_cell
+    if inflated[sr + 1, sc + 1]:
+        escape, cut_off = escape_path(
+            padded_blocked(raw), inflated, costs, s_cell, cfg.start_escape_m / g.resolution
+        )
+        if escape is None:
+            if cut_off:
+                raise unreachable("the free cells next to the start are cut off from the goal")
+            raise StartBlocked(
+                f"start ({start_xy[0]:.2f}, {start_xy[1]:.2f}) m is within {_radius_text(cfg)} of a "
+                f"blocked cell and no free cell is within planner.start_escape_m = "
+                f"{cfg.start_escape_m:.2f} m",
+                xy=start_xy,
+                cell=s_cell,
+            )
+        descent_start = (int(escape[-1, 0]), int(escape[-1, 1]))
+    elif costs[sr + 1, sc + 1] < 0:
+        raise unreachable(f"no path through free cells keeps {_radius_text(cfg)} from the obstacles")
+
+    main = descend_padded(costs, descent_start, inflated)
+    pruned = prune_padded(main, inflated)
+    if escape is not None:
+        # The escape is inside the inflation by design: its line of sight is over the raw grid.
+        esc_pruned = prune_padded(escape, padded_blocked(raw))
+        path = np.concatenate((escape[:-1], main))
+        waypoint_cells = np.concatenate((esc_pruned[:-1], pruned))
+        escape_cells = escape.shape[0] - 1
+    else:
+        path, waypoint_cells, escape_cells = main, pruned, 0
+
+    waypoints = _centres(g, waypoint_cells[1:]) if waypoint_cells.shape[0] > 1 else [goal_xy]
+    waypoints[-1] = goal_xy  # the exact goal, not its cell's centre
+    length = 0.0
+    px, py = start_xy
+    for x, y in waypoints:
+        length += math.hypot(x - px, y - py)
+        px, py = x, y
+
+    return Plan(
+        grid=g,
+        start=start_xy,
+        goal=goal_xy,
+        path=path,
+        escape_cells=escape_cells,
+        waypoint_cells=waypoint_cells,
+        waypoints=tuple(waypoints),
+        length_m=length,
+        costs=interior(costs),
+        blocked=interior(inflated),
+        config=cfg,
+        _table=blocking_table(cfg),
+        _disk=disk_offsets(inflation_radius_cells(cfg, g.resolution)),
+    )
+
+
+__all__ = ["Plan", "Point", "plan"]
