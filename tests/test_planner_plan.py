@@ -238,3 +238,17 @@ def test_bad_classes_are_refused() -> None:
         plan(classes, (0.0, 5.0), (0.5, 4.0), grid=grid)
     with pytest.raises(ValueError, match=r"shape \(40, 59\)"):
         plan(classes[:, :59], (0.0, 5.0), (0.5, 4.0), grid=grid)
+
+
+def test_classes_of_another_integer_type_are_checked_before_narrowing() -> None:
+    classes, grid = two_rooms()
+    wide = classes.astype(np.int64)
+    assert (
+        plan(wide, (0.0, 5.0), (0.5, 4.0), grid=grid).cells
+        == plan(classes, (0.0, 5.0), (0.5, 4.0), grid=grid).cells
+    )
+    wide[3, 3] = 256 + int(FREE)  # would wrap to FREE as int8
+    with pytest.raises(ValueError, match="not a CellClass"):
+        plan(wide, (0.0, 5.0), (0.5, 4.0), grid=grid)
+    with pytest.raises(ValueError, match="integer"):
+        plan(classes.astype(np.float32), (0.0, 5.0), (0.5, 4.0), grid=grid)

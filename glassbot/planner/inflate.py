@@ -9,11 +9,12 @@ Centre-to-centre distance is the usual grid convention, but a blocked cell only 
 is *somewhere* in it: the true surface may be up to half a cell diagonal (0.106 m at 15 cm cells)
 nearer than the cell centre. ``margin_m`` is where to buy that back when it matters.
 
-The kernel stamps the disk only around the *boundary* blocked cells (those with a 4-neighbour that
-is not blocked): the nearest blocked cell to any free cell is always such a cell (a blocked cell whose
-four neighbours are blocked has a neighbour nearer to every outside cell), so the result is exact,
-and the work is proportional to the length of the obstacle outlines, not their area. The disk is
-stored as one half-width per row offset, so each stamp is a few contiguous row writes.
+The disk is stored as one half-width per row offset: ``(dr, dc)`` is in it when ``|dc| <= hw[dr]``.
+So the dilation by the disk is the OR, over the 2R + 1 row offsets dr, of the input rows r + dr each
+dilated along the row by hw[dr], and a row dilation by k is the one by k - 1 OR the row shifted by
+±k. The kernel streams the rows through a small ring buffer: about 3R + 1 vectorised byte ORs per
+cell, independent of how much of the map is blocked (measured: ~0.3 ms for 1000 × 1000 at the
+P3-DX's 2.07 cells, against ~1.8 ms for stamping the disk around every boundary cell).
 """
 
 from __future__ import annotations
@@ -62,37 +63,51 @@ def disk_offsets(radius_cells: float) -> tuple[npt.NDArray[np.int32], npt.NDArra
 
 
 @njit
-def _stamp_boundaries(raw: BoolGrid, hw: npt.NDArray[np.int32], out: BoolGrid) -> int:
-    """Stamp the disk around every boundary cell of `raw` into the padded `out`; returns the stamp count.
+def _dilate(
+    raw: npt.NDArray[np.uint8],
+    hw: npt.NDArray[np.int32],
+    ring: npt.NDArray[np.uint8],
+    out: npt.NDArray[np.uint8],
+) -> None:
+    """Disk dilation of `raw` (H, W) into the interior of the padded `out` (H + 2, W + 2).
 
-    `out` already holds `raw` in its interior; out[r + 1, c + 1] is cell (r, c).
+    ``ring[s, k]`` holds the row dilation by half-width k of one recent input row; row r lives in
+    slot r mod (2R + 1), so the 2R + 1 rows an output row needs are always there, and all of it
+    stays in L1. Every inner loop is a byte copy or OR over whole rows indexed by the loop counter
+    itself (whole-row views, no offset slices: numba then proves the indices non-negative and
+    the layout contiguous, and LLVM vectorises; with offset slices this ran 6x slower).
     """
     h, w = raw.shape
     big_r = (hw.shape[0] - 1) // 2
-    stamps = 0
-    for r in range(h):
-        for c in range(w):
-            if not raw[r, c]:
-                continue
-            # A blocked cell whose in-grid 4-neighbours are all blocked is nobody's nearest.
-            if (
-                (r == 0 or raw[r - 1, c])
-                and (r == h - 1 or raw[r + 1, c])
-                and (c == 0 or raw[r, c - 1])
-                and (c == w - 1 or raw[r, c + 1])
-            ):
-                continue
-            stamps += 1
-            for k in range(hw.shape[0]):
-                rr = r + k - big_r
-                if rr < 0 or rr >= h:
-                    continue
-                lo = max(c - hw[k], 0)
-                hi = min(c + hw[k], w - 1)
-                row = out[rr + 1]
-                for cc in range(lo + 1, hi + 2):
-                    row[cc] = True
-    return stamps
+    slots = 2 * big_r + 1
+    kmax = ring.shape[1] - 1
+    for t in range(h + big_r):
+        if t < h:  # the row dilations of input row t, by 0 .. kmax
+            slot = ring[t % slots]
+            row = raw[t]
+            h0 = slot[0]
+            for c in range(w):
+                h0[c] = row[c]
+            for k in range(1, kmax + 1):
+                hk = slot[k]
+                prev = slot[k - 1]
+                for c in range(w):
+                    hk[c] = prev[c]
+                for c in range(w - k):
+                    hk[c + k] |= row[c]
+                for c in range(w - k):
+                    hk[c] |= row[c + k]
+        r = t - big_r  # output row r needs input rows r - R .. r + R, all in the ring by now
+        if r >= 0:
+            dst = out[r + 1]
+            for c in range(w):
+                dst[c + 1] = 0
+            for dr in range(-big_r, big_r + 1):
+                rr = r + dr
+                if 0 <= rr < h:
+                    src = ring[rr % slots, hw[dr + big_r]]
+                    for c in range(w):
+                        dst[c + 1] |= src[c]
 
 
 def inflate_padded(blocked: BoolGrid, radius_cells: float) -> BoolGrid:
@@ -101,11 +116,13 @@ def inflate_padded(blocked: BoolGrid, radius_cells: float) -> BoolGrid:
     if raw.ndim != 2:
         raise ValueError(f"a grid must be 2-D, got shape {raw.shape}")
     hw = disk_half_widths(radius_cells)
-    out = np.ones((raw.shape[0] + 2, raw.shape[1] + 2), dtype=np.bool_)
-    out[1:-1, 1:-1] = raw
-    if hw.shape[0] > 1 or hw[0] > 0:
-        _stamp_boundaries(raw, hw, out)
-    return out
+    h, w = raw.shape
+    out = np.empty((h + 2, w + 2), dtype=np.uint8)
+    out[[0, -1], :] = 1
+    out[:, [0, -1]] = 1
+    ring = np.empty((hw.shape[0], int(hw.max()) + 1, w), dtype=np.uint8)
+    _dilate(raw.view(np.uint8), hw, ring, out)
+    return out.view(np.bool_)
 
 
 def inflate(blocked: BoolGrid, radius_cells: float) -> BoolGrid:

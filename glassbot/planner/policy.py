@@ -23,6 +23,7 @@ from glassbot.mapper.grid import CellClass
 from glassbot.planner.layout import BoolGrid
 
 N_CLASSES = len(CellClass)
+assert N_CLASSES == 4  # _classify spells out the four classes
 
 
 def blocking_table(config: PlannerConfig) -> BoolGrid:
@@ -46,27 +47,37 @@ def why_blocked(cls: int, config: PlannerConfig) -> str:
 
 
 @njit
-def _classify(classes: npt.NDArray[np.int8], table: BoolGrid, out: BoolGrid) -> int:
-    """out = table[classes] over flat arrays; returns the number of values that are not a class."""
-    n_classes = table.shape[0]
-    bad = 0
+def _classify(
+    classes: npt.NDArray[np.uint8], table: npt.NDArray[np.uint8], out: npt.NDArray[np.uint8]
+) -> bool:
+    """out = table[classes] over flat arrays; False when a value is not a class (0..3).
+
+    The table is a 4-bit mask and the check a separate OR of all values (the int8 map seen as uint8
+    is below 4 exactly when every value is a class): two loops LLVM vectorises, ~10x a gather.
+    """
+    seen = 0
     for i in range(classes.shape[0]):
-        v = classes[i]
-        if v < 0 or v >= n_classes:
-            bad += 1
-            out[i] = True
-        else:
-            out[i] = table[v]
-    return bad
+        seen |= classes[i]
+    bits = np.uint32(table[0] | (table[1] << 1) | (table[2] << 2) | (table[3] << 3))
+    for i in range(classes.shape[0]):
+        out[i] = (bits >> (classes[i] & 3)) & 1
+    return seen < 4
 
 
 def blocked_cells(classes: npt.NDArray[np.int8], config: PlannerConfig) -> BoolGrid:
     """The cells blocked by the policy, before inflation (a new ``(H, W)`` bool array)."""
-    cls = np.ascontiguousarray(classes, dtype=np.int8)
+    given = np.asarray(classes)
+    if given.dtype != np.int8:
+        if not np.issubdtype(given.dtype, np.integer):
+            raise ValueError(f"classes must be an integer (int8) array, got {given.dtype}")
+        if given.size and (given.min() < 0 or given.max() >= N_CLASSES):
+            raise ValueError(f"classes holds values that are not a CellClass (0..{N_CLASSES - 1})")
+    cls = np.ascontiguousarray(given, dtype=np.int8)
     if cls.ndim != 2:
         raise ValueError(f"classes must be a 2-D array, got shape {cls.shape}")
     out = np.empty(cls.shape, dtype=np.bool_)
-    bad = _classify(cls.reshape(-1), blocking_table(config), out.reshape(-1))
-    if bad:
+    table = blocking_table(config).view(np.uint8)
+    if not _classify(cls.reshape(-1).view(np.uint8), table, out.reshape(-1).view(np.uint8)):
+        bad = int(np.count_nonzero((cls < 0) | (cls >= N_CLASSES)))
         raise ValueError(f"classes holds {bad} values that are not a CellClass (0..{N_CLASSES - 1})")
     return out
