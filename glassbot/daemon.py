@@ -1,9 +1,11 @@
 """The mission loop: one asyncio loop of scan → WDC/SDC update → replan → waypoint follow.
 
 For each scan: the pose at scan time (odometry interpolated to the scan's stamp, plus the lidar
-mount), the mapper update, a replan when needed, then safety and the follower's command to the
-base. Device links, the control socket, sd_notify, safety and the follower live in their own
-modules beside this one; this file is the loop that ties them together.
+mount), the mapper update, a replan when the map blocks the path or the robot left it, then the
+safety checks and the follower's command to the base. Device links, the control socket, sd_notify,
+safety and the follower live in their own modules beside this one; this file ties them together.
+
+Frames: the map frame is the odometry frame at connection (the robot starts at (0, 0, 0)).
 """
 
 from __future__ import annotations
@@ -16,6 +18,9 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+import numpy.typing as npt
+
 from glassbot import control, log, mapper, planner, safety
 from glassbot.backoff import Backoff
 from glassbot.config import Config
@@ -23,68 +28,81 @@ from glassbot.drivers.aria_p3dx import P3dx
 from glassbot.drivers.sick_lms100 import Lms100
 from glassbot.follower import Follower
 from glassbot.links import DeviceLink
-from glassbot.mapper.mapfile import save_map
+from glassbot.mapper.mapfile import save_layers, save_ros_map
 from glassbot.mission import FailReason, Mission, MissionState
-from glassbot.pose_buffer import PoseBuffer, moved
+from glassbot.pose_buffer import PoseBuffer
 from glassbot.sdnotify import Notifier
 from glassbot.types import LaserScan, Odometry, Pose2D
 
 _log = log.get_logger(__name__)
 
 SIP_PERIOD_S = 0.1  # the P3-DX sends a SIP every 100 ms
-OFF_PATH_M = 0.5  # replan when the robot is this far from its path
-REPLAN_MIN_INTERVAL_S = 0.5
+OFF_PATH_M = 0.5  # replan when the robot is this far from its grid path
+REPLAN_MIN_INTERVAL_S = 0.5  # a map that changes every scan must not starve the follower
 STATUS_INTERVAL_S = 0.25
+
+
+def warm_up(cfg: Config) -> None:
+    """Compile the numba kernels before the loop runs, so the first scan is not late by seconds."""
+    grid = mapper.GridSpec.around(0.0, 0.0, 6.0, 6.0, cfg.mapper.resolution_m)
+    m = mapper.TransparentMapper(grid, cfg.mapper)
+    n = 1081
+    ranges = np.full(n, 2.0, dtype=np.float32)
+    scan = LaserScan(ranges, -0.75 * math.pi, math.radians(0.25), 0.0)
+    m.update(scan, Pose2D(), False)
+    m.update(scan, Pose2D(0.05, 0.0, 0.0), True)
+    planner.plan(m.classify(), (0.0, 0.0), (0.5, 0.5), grid=grid, config=cfg.planner)
 
 
 class Daemon:
     def __init__(self, cfg: Config, socket_path: Path | None = None, state_dir: Path | None = None) -> None:
         self.cfg = cfg
-        self.grid = mapper.GridSpec.around(
-            0.0, 0.0, cfg.mapper.width_m, cfg.mapper.height_m, cfg.mapper.resolution_m
-        )
-        self.mapper = mapper.TransparentMapper(self.grid, cfg.mapper)
+        mc, dc, sc = cfg.mapper, cfg.daemon, cfg.safety
+        self.grid = mapper.GridSpec.around(0.0, 0.0, mc.width_m, mc.height_m, mc.resolution_m)
+        self.mapper = mapper.TransparentMapper(self.grid, mc)
         self.classes = self.mapper.classify()
+        self.motion = mapper.MotionGate(
+            dc.motion_threshold_m, dc.motion_threshold_rad, mc.moved_counts_rotation
+        )
         self.follower = Follower(cfg.follower)
         self.poses = PoseBuffer()
         self.mission: Mission | None = None
         self.plan: planner.Plan | None = None
+        self._path_xy: tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]] = (np.zeros(0), np.zeros(0))
         self.hold: safety.Hold | None = safety.Hold.NO_SCAN
-        self.state_dir = state_dir or Path(
-            os.environ.get("STATE_DIRECTORY", "/var/lib/glassbot").split(":")[0]
-        )
+        state = state_dir or (Path(dc.state_dir) if dc.state_dir else None)
+        self.state_dir = state or Path(os.environ.get("STATE_DIRECTORY", "/var/lib/glassbot").split(":")[0])
         self.notifier = Notifier()
         self.stopping = asyncio.Event()
+        self.scans = 0
+        self.collisions_reported = 0
         self._scan: LaserScan | None = None
         self._scan_arrival: float | None = None
         self._scan_period = 1.0 / cfg.lidar.scan_frequency_hz
         self._scan_ready = asyncio.Event()
         self._odometry: Odometry | None = None
         self._odometry_arrival: float | None = None
-        self._last_sensor_pose: Pose2D | None = None
+        self._last_odo_pose: Pose2D | None = None
         self._last_replan = -math.inf
-        self._last_command = (0.0, 0.0)
         self._last_tick: float | None = None
-        self.scans = 0
-        sc = cfg.safety
-        self.lidar = DeviceLink(
+        self.last_command = (0.0, 0.0)
+        self.lidar: DeviceLink[Lms100, LaserScan] = DeviceLink(
             "lidar",
             lambda: Lms100.from_config(cfg.lidar),
             lambda dev: dev.scans(),
             self._on_scan,
             Backoff(sc.reconnect_initial_s, sc.reconnect_max_s),
         )
-        self.base = DeviceLink(
+        self.base: DeviceLink[P3dx, Odometry] = DeviceLink(
             "base",
             lambda: P3dx.from_config(cfg.base),
             lambda dev: dev.odometry(),
             self._on_odometry,
             Backoff(sc.reconnect_initial_s, sc.reconnect_max_s),
         )
+        path = socket_path or (Path(dc.socket_path) if dc.socket_path else control.default_socket_path())
         self.control = control.ControlServer(
-            Path(cfg.daemon.socket_path)
-            if cfg.daemon.socket_path
-            else (socket_path or control.default_socket_path()),
+            path,
             {
                 "status": self._rpc_status,
                 "mission.start": self._rpc_start,
@@ -96,42 +114,48 @@ class Daemon:
     # ---- the loop ---------------------------------------------------------------------------------
 
     async def run(self) -> None:
+        """Until SIGTERM/SIGINT (or `stopping` is set): then zero velocity, the map saved, devices closed."""
         loop = asyncio.get_running_loop()
         for sig in (signal.SIGTERM, signal.SIGINT):
             loop.add_signal_handler(sig, self.stopping.set)
         try:
+            await self.control.start()
             async with asyncio.TaskGroup() as tg:
-                tasks = [tg.create_task(self.lidar.run()), tg.create_task(self.base.run())]
-                await self.control.start()
-                tasks.append(tg.create_task(self._announce()))
-                tasks.append(tg.create_task(self._publish_status()))
-                loop_task = tg.create_task(self._mission_loop())
+                tasks = [
+                    tg.create_task(self.lidar.run()),
+                    tg.create_task(self.base.run()),
+                    tg.create_task(self._announce()),
+                    tg.create_task(self._publish_status()),
+                    tg.create_task(self._mission_loop()),
+                ]
                 await self.stopping.wait()
                 _log.info("stopping: commanding zero velocity")
-                loop_task.cancel()
+                tasks.pop().cancel()  # the mission loop first: nothing may command motion after this
                 await self._command(0.0, 0.0, hold=None)
                 if self.mission is not None and self.mission.state.active:
                     self.mission.finish(MissionState.ABORTED, "shutdown", "the daemon was stopped")
                 for t in tasks:
-                    t.cancel()
+                    t.cancel()  # the base link's exit sends stop, ENABLE 0 and CLOSE (P3dx.close())
         finally:
             for sig in (signal.SIGTERM, signal.SIGINT):
                 loop.remove_signal_handler(sig)
-            await self._shutdown()
+            self.notifier.stopping()
+            self._save_map_quietly()
+            await self.control.close()
+            self.notifier.close()
+            _log.info("stopped")
 
     async def _mission_loop(self) -> None:
         while True:
             try:
-                await asyncio.wait_for(
-                    self._scan_ready.wait(), self.cfg.safety.stale_scan_periods * self._scan_period
-                )
+                async with asyncio.timeout(self.cfg.safety.stale_scan_periods * self._scan_period):
+                    await self._scan_ready.wait()
             except TimeoutError:
-                await self._command_hold(safety.Hold.STALE_SCAN if self._scan else safety.Hold.NO_SCAN)
+                await self._hold(safety.Hold.STALE_SCAN if self._scan else safety.Hold.NO_SCAN)
                 continue
             self._scan_ready.clear()
-            scan = self._scan
-            assert scan is not None
-            await self.step(scan)
+            assert self._scan is not None
+            await self.step(self._scan)
 
     async def step(self, scan: LaserScan) -> None:
         """One scan through the pipeline: pose → map → plan → safety → command."""
@@ -139,159 +163,158 @@ class Daemon:
         now = time.monotonic()
         dt = min(0.2, now - self._last_tick) if self._last_tick is not None else self._scan_period
         self._last_tick = now
+        # 1. Pose at scan time, and the sensor's pose through the lidar mount (Eq. 1).
         robot = self.poses.pose_at(scan.stamp)
         if robot is None:
-            await self._command_hold(
+            await self._hold(
                 safety.Hold.NO_ODOMETRY if self._odometry is None else safety.Hold.STALE_ODOMETRY
             )
             return
-        m = self.cfg.lidar.mount
-        sensor = robot.compose(Pose2D(m.x, m.y, m.theta))
-        has_moved = self._last_sensor_pose is not None and moved(
-            self._last_sensor_pose,
-            sensor,
-            self.cfg.daemon.motion_threshold_m,
-            self.cfg.daemon.motion_threshold_rad,
-        )
-        self.mapper.update(scan, sensor, has_moved)
-        self._last_sensor_pose = sensor
-        self.classes = self.mapper.classify()
+        sensor = mapper.sensor_pose(robot, self.cfg.lidar.mount)
+        # 2. WDC/SDC update (Algorithms 1-2), then the cell classes the planner and safety read.
+        self.mapper.update(scan, sensor, self.motion(robot))
+        self.mapper.classify(out=self.classes)
 
-        current = self.poses.latest()
-        pose = current[1] if current else robot
         mission = self.mission
         if mission is None or not mission.state.active:
             await self._command(0.0, 0.0, hold=None)
             return
-        if time.monotonic() - mission.started > self.cfg.daemon.mission_timeout_s:
+        latest = self.poses.latest()
+        pose = latest[1] if latest else robot
+        if mission.elapsed(now) > self.cfg.daemon.mission_timeout_s:
             await self._end(MissionState.FAILED, FailReason.TIMEOUT, "the mission took too long")
             return
+        # 3. Replan when the map blocks the path ahead or the robot left it.
         if self._needs_replan(pose) and not self._replan(pose):
+            await self._end(MissionState.FAILED, mission.reason, mission.detail)
             return
-        hold = self._safety_check(now, scan, pose)
-        if hold in (safety.Hold.BUMPER, safety.Hold.STALL):
-            await self._end(MissionState.FAILED, FailReason(hold.value), f"the base reports a {hold.value}")
-            return
+        # 4. Safety first, then the follower.
+        hold = self._stale(now)
+        if hold is None and self._odometry is not None:
+            hold = safety.base_fault(self._odometry)
+            if hold is not None:
+                await self._end(
+                    MissionState.FAILED, FailReason(hold.value), f"the base reports a {hold.value}"
+                )
+                return
         cmd = self.follower.command(pose, dt)
         mission.distance_left_m = self.follower.distance_left(pose)
         if cmd.arrived:
             await self._end(MissionState.SUCCEEDED)
             return
-        if hold is None and cmd.v > 0 and self._obstacle_ahead(scan, pose, cmd.v):
-            hold = safety.Hold.OBSTACLE_AHEAD
-            self._last_replan = -math.inf  # look for a way around on the next scan
+        if hold is None and cmd.v > 0:
+            hold = self._obstacle_ahead(scan, pose, cmd.v)
         if hold is not None:
             self.follower.reset_motion()
-            await self._command_hold(hold)
+            self._last_replan = -math.inf  # look for a way around on the next scan
+            await self._hold(hold)
             return
         await self._command(cmd.v, cmd.omega, hold=None)
 
-    # ---- pieces of a step -------------------------------------------------------------------------
+    # ---- pieces of a step ---------------------------------------------------------------------------
 
     def _needs_replan(self, pose: Pose2D) -> bool:
         if self.plan is None:
             return True
         if time.monotonic() - self._last_replan < REPLAN_MIN_INTERVAL_S:
             return False
-        return (
-            self.plan.blocked_by(self._blocked()) or self.plan.distance_from_path(pose.x, pose.y) > OFF_PATH_M
-        )
+        progress, off_path = self._progress(pose)
+        return off_path > OFF_PATH_M or self.plan.blocked_by(self.classes, begin=progress)
+
+    def _progress(self, pose: Pose2D) -> tuple[int, float]:
+        """The index of the path cell nearest the robot, and how far the robot is from it (m)."""
+        xs, ys = self._path_xy
+        d2 = (xs - pose.x) ** 2 + (ys - pose.y) ** 2
+        i = int(np.argmin(d2))
+        return i, math.sqrt(float(d2[i]))
 
     def _replan(self, pose: Pose2D) -> bool:
+        """Plan from `pose`; on failure the mission is marked failed (with the planner's reason)."""
         mission = self.mission
         assert mission is not None
         self._last_replan = time.monotonic()
+        mission.state = MissionState.PLANNING
         try:
             new = planner.plan(
                 self.classes, (pose.x, pose.y), mission.goal, grid=self.grid, config=self.cfg.planner
             )
-        except planner.Unreachable as err:
-            self._fail_soon(FailReason.UNREACHABLE, str(err))
-            return False
-        except planner.GoalBlocked as err:
-            self._fail_soon(FailReason.GOAL_BLOCKED, str(err))
-            return False
         except planner.PlanError as err:
-            self._fail_soon(FailReason.OUTSIDE_MAP, str(err))
+            reason = {
+                planner.Unreachable: FailReason.UNREACHABLE,
+                planner.GoalBlocked: FailReason.GOAL_BLOCKED,
+                planner.StartBlocked: FailReason.START_BLOCKED,
+            }.get(type(err), FailReason.OUTSIDE_MAP)
+            mission.reason, mission.detail = str(reason), str(err)
             return False
         if self.plan is not None:
             mission.replans += 1
         self.plan = new
-        self.follower.set_path(new.waypoints)
-        mission.path = new.waypoints
+        g = self.grid
+        self._path_xy = (
+            g.origin_x + (new.path[:, 1] + 0.5) * g.resolution,
+            g.origin_y + (new.path[:, 0] + 0.5) * g.resolution,
+        )
+        self.follower.set_path(list(new.waypoints))
         mission.state = MissionState.DRIVING
         _log.info(
-            "planned", waypoints=len(new.waypoints), length_m=round(new.length, 2), replans=mission.replans
+            "planned", waypoints=len(new.waypoints), length_m=round(new.length_m, 2), replans=mission.replans
         )
         return True
 
-    def _blocked(self) -> Any:
-        return planner.blocked_cells(self.classes, self.cfg.planner)
-
-    def _safety_check(self, now: float, scan: LaserScan, pose: Pose2D) -> safety.Hold | None:
+    def _stale(self, now: float) -> safety.Hold | None:
         fresh = safety.Freshness(self._scan_arrival, self._scan_period, self._odometry_arrival, SIP_PERIOD_S)
-        hold = safety.stale(self.cfg.safety, now, fresh)
-        if hold is None and self._odometry is not None:
-            hold = safety.base_fault(self._odometry)
-        return hold
+        return safety.stale(self.cfg.safety, now, fresh)
 
-    def _obstacle_ahead(self, scan: LaserScan, pose: Pose2D, v: float) -> bool:
+    def _obstacle_ahead(self, scan: LaserScan, pose: Pose2D, v: float) -> safety.Hold | None:
         sc = self.cfg.safety
-        return safety.beam_ahead(sc, scan, self.cfg.lidar.mount, v) or safety.mapped_obstacle_ahead(
-            sc, self.classes, self.grid, pose, v
-        )
+        if safety.beam_ahead(sc, scan, self.cfg.lidar.mount, v):
+            return safety.Hold.OBSTACLE_AHEAD
+        if safety.mapped_obstacle_ahead(sc, self.classes, self.grid, pose, v):
+            return safety.Hold.MAPPED_OBSTACLE_AHEAD
+        return None
 
     async def _command(self, v: float, omega: float, hold: safety.Hold | None) -> None:
         self.hold = hold
-        self._last_command = (v, omega)
+        self.last_command = (v, omega)
         base = self.base.device
         if base is None:
-            return  # nothing to command; the robot's watchdog stops it
+            return  # nothing to command: the driver's command timeout and the robot's watchdog stop it
         try:
             await base.set_velocity(v, omega)
-        except Exception as err:  # the base link task notices and reconnects
-            _log.warning("velocity command failed", error=str(err))
+        except Exception as err:  # the base link notices the failure and reconnects
+            _log.warning("velocity command failed", error=f"{type(err).__name__}: {err}")
 
-    async def _command_hold(self, hold: safety.Hold) -> None:
+    async def _hold(self, hold: safety.Hold) -> None:
+        """Zero velocity for a reason; a mission whose device stays lost too long fails."""
         if hold != self.hold:
             _log.warning("holding the robot still", reason=str(hold))
         await self._command(0.0, 0.0, hold=hold)
-        self._check_device_loss()
-
-    def _check_device_loss(self) -> None:
         mission = self.mission
         if mission is None or not mission.state.active:
             return
         limit = self.cfg.safety.device_lost_timeout_s
         for link in (self.lidar, self.base):
             if link.down_since is not None and time.monotonic() - link.down_since > limit:
-                self._fail_soon(
-                    FailReason.DEVICE_LOST,
-                    f"the {link.name} has been unreachable for {limit:g} s ({link.last_error})",
-                )
+                detail = f"the {link.name} has been unreachable for over {limit:g} s ({link.last_error})"
+                await self._end(MissionState.FAILED, FailReason.DEVICE_LOST, detail)
+                return
 
-    def _fail_soon(self, reason: FailReason, detail: str) -> None:
-        mission = self.mission
-        if mission is not None and mission.state.active:
-            _log.error("mission failed", reason=str(reason), detail=detail)
-            mission.finish(MissionState.FAILED, str(reason), detail)
-            self.plan = None
-            self._save_map_quietly()
-
-    async def _end(
-        self, state: MissionState, reason: FailReason | None = None, detail: str | None = None
-    ) -> None:
+    async def _end(self, state: MissionState, reason: str | None = None, detail: str | None = None) -> None:
         await self._command(0.0, 0.0, hold=None)
         mission = self.mission
-        if mission is None:
+        if mission is None or not mission.state.active:
             return
         mission.finish(state, None if reason is None else str(reason), detail)
         self.plan = None
-        log_fn = _log.info if state == MissionState.SUCCEEDED else _log.error
-        log_fn("mission ended", **mission.summary())
+        with log.bind(mission=mission.id):
+            if state == MissionState.SUCCEEDED:
+                _log.info("mission ended", **mission.summary())
+            else:
+                _log.error("mission ended", **mission.summary())
+        self.control.publish("status", self.status())
         self._save_map_quietly()
 
-    # ---- device callbacks ---------------------------------------------------------------------------
+    # ---- device callbacks -----------------------------------------------------------------------------
 
     def _on_scan(self, scan: LaserScan) -> None:
         arrival = time.monotonic()
@@ -312,9 +335,7 @@ class Daemon:
             self.mission.driven_m += odo.pose.distance_to(self._last_odo_pose)
         self._last_odo_pose = odo.pose
 
-    _last_odo_pose: Pose2D | None = None
-
-    # ---- control socket ---------------------------------------------------------------------------
+    # ---- control socket -----------------------------------------------------------------------------
 
     async def _rpc_status(self, params: dict[str, Any]) -> dict[str, Any]:
         return self.status()
@@ -323,22 +344,23 @@ class Daemon:
         goal = control.params_xy(params)
         if self.mission is not None and self.mission.state.active:
             self.mission.finish(MissionState.ABORTED, "replaced", "a new mission was started")
-        self.mission = Mission(goal=goal)
+        mission = self.mission = Mission(goal=goal)
         self.plan = None
-        current = self.poses.latest()
-        if current is not None:
-            self._replan(current[1])  # fail fast on a goal inside a wall or outside the map
-            if not self.mission.state.active:
-                raise control.RequestError(control.REFUSED, f"{self.mission.reason}: {self.mission.detail}")
-        with log.bind(mission=self.mission.id):
+        latest = self.poses.latest()
+        # Plan at once when we know where we are, so a goal inside a wall is refused in the reply.
+        if latest is not None and not self._replan(latest[1]):
+            mission.finish(MissionState.FAILED, mission.reason, mission.detail)
+            raise control.RequestError(control.REFUSED, f"{mission.reason}: {mission.detail}")
+        with log.bind(mission=mission.id):
             _log.info("mission started", goal=list(goal))
-        return self.mission.summary()
+        return mission.summary()
 
     async def _rpc_abort(self, params: dict[str, Any]) -> dict[str, Any]:
-        if self.mission is None or not self.mission.state.active:
+        mission = self.mission
+        if mission is None or not mission.state.active:
             raise control.RequestError(control.REFUSED, "no mission is running")
         await self._end(MissionState.ABORTED, None, "aborted by request")
-        return self.mission.summary()
+        return mission.summary()
 
     async def _rpc_map_save(self, params: dict[str, Any]) -> dict[str, Any]:
         path = params.get("path")
@@ -346,7 +368,10 @@ class Daemon:
             raise control.RequestError(
                 control.INVALID_PARAMS, "map.save needs {'path': 'file stem or .yaml'}"
             )
-        written = self.save_map(Path(path))
+        try:
+            written = self.save_map(Path(path))
+        except OSError as err:
+            raise control.RequestError(control.REFUSED, f"cannot write the map: {err}") from None
         return {"written": [str(p) for p in written]}
 
     def status(self) -> dict[str, Any]:
@@ -357,7 +382,7 @@ class Daemon:
             "mission": self.mission.summary() if self.mission else None,
             "hold": None if self.hold is None else str(self.hold),
             "pose": None if pose is None else {"x": pose.x, "y": pose.y, "theta": pose.theta},
-            "command": {"v": self._last_command[0], "omega": self._last_command[1]},
+            "command": {"v": self.last_command[0], "omega": self.last_command[1]},
             "scans": self.scans,
             "lidar": self.lidar.status(),
             "base": self.base.status(),
@@ -376,29 +401,25 @@ class Daemon:
         _log.info("ready", socket=str(self.control.path))
         interval = Notifier.watchdog_interval()
         while interval is not None:
-            fresh = safety.Freshness(
-                self._scan_arrival, self._scan_period, self._odometry_arrival, SIP_PERIOD_S
-            )
-            if safety.stale(self.cfg.safety, time.monotonic(), fresh) is None:
+            if self._stale(time.monotonic()) is None:
                 self.notifier.watchdog()
             await asyncio.sleep(interval)
 
-    # ---- map and shutdown ---------------------------------------------------------------------------
+    # ---- the map ------------------------------------------------------------------------------------
 
     def save_map(self, path: Path) -> list[Path]:
-        return save_map(path, self.grid, self.classes, self.mapper)
+        """`path`.yaml + .pgm (ROS map_server) and `path`.npz (the counters), each written atomically."""
+        stem = path.with_suffix("") if path.suffix in (".yaml", ".pgm", ".npz") else path
+        yaml_path = stem.with_name(stem.name + ".yaml")
+        pgm = save_ros_map(yaml_path, self.classes, self.grid, self.cfg.planner.candidates_blocked)
+        npz = stem.with_name(stem.name + ".npz")
+        save_layers(npz, self.grid, self.mapper.layers())
+        return [yaml_path, pgm, npz]
 
     def _save_map_quietly(self) -> None:
         try:
             written = self.save_map(self.state_dir / "map")
-            _log.info("map saved", files=[str(p) for p in written])
         except OSError as err:
             _log.error("could not save the map", error=str(err), dir=str(self.state_dir))
-
-    async def _shutdown(self) -> None:
-        # The base link's exit already sent stop, ENABLE 0 and CLOSE (P3dx.close()).
-        self.notifier.stopping()
-        self._save_map_quietly()
-        await self.control.close()
-        self.notifier.close()
-        _log.info("stopped")
+            return
+        _log.info("map saved", files=[str(p) for p in written])

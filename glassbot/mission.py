@@ -25,6 +25,7 @@ class MissionState(enum.StrEnum):
 class FailReason(enum.StrEnum):
     UNREACHABLE = "unreachable"
     GOAL_BLOCKED = "goal_blocked"
+    START_BLOCKED = "start_blocked"
     DEVICE_LOST = "device_lost"
     BUMPER = "bumper"
     STALL = "stall"
