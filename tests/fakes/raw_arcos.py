@@ -1,0 +1,117 @@
+"""A bare ARCOS client over a pty, byte by byte: what the emulator tests and the fault helpers speak.
+
+It opens the serial device the way any client does (raw termios, a baud rate) and uses the codec for
+the bytes, so a test can send exactly what it wants (or stop sending) and read what comes back.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import os
+import termios
+import tty
+from pathlib import Path
+
+from glassbot.drivers import arcos
+
+
+def set_line_rate(fd: int, baud: int) -> None:
+    attrs = termios.tcgetattr(fd)
+    attrs[4] = attrs[5] = getattr(termios, f"B{baud}")
+    termios.tcsetattr(fd, termios.TCSANOW, attrs)
+
+
+class RawPtyClient:
+    def __init__(self, path: str | os.PathLike[str], baud: int = 9600) -> None:
+        self.path = Path(path)
+        self.baud = baud
+        self.fd = -1
+        self.framer = arcos.Framer()
+        self._packets: asyncio.Queue[bytes] = asyncio.Queue()
+
+    async def __aenter__(self) -> RawPtyClient:
+        self.open()
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        self.close()
+
+    def open(self) -> None:
+        self.fd = os.open(self.path, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
+        tty.setraw(self.fd)
+        set_line_rate(self.fd, self.baud)
+        termios.tcflush(self.fd, termios.TCIFLUSH)  # as pyserial does on open
+        asyncio.get_running_loop().add_reader(self.fd, self._readable)
+
+    def close(self) -> None:
+        """Close the port without a word to the robot (no CLOSE): a client that just goes away."""
+        if self.fd >= 0:
+            asyncio.get_running_loop().remove_reader(self.fd)
+            with contextlib.suppress(OSError):
+                os.close(self.fd)
+            self.fd = -1
+
+    def set_baud(self, baud: int) -> None:
+        self.baud = baud
+        set_line_rate(self.fd, baud)
+
+    def _readable(self) -> None:
+        try:
+            data = os.read(self.fd, 4096)
+        except (BlockingIOError, OSError):
+            return
+        for packet in self.framer.feed(data):
+            self._packets.put_nowait(packet)
+
+    def send(self, command: int, arg: int | str | bytes | None = None) -> None:
+        self.write(arcos.encode(command, arg))
+
+    def write(self, data: bytes) -> None:
+        os.write(self.fd, data)
+
+    def drain(self) -> list[bytes]:
+        """The packets received so far."""
+        out = []
+        while not self._packets.empty():
+            out.append(self._packets.get_nowait())
+        return out
+
+    async def packet(self, within: float = 1.0, types: set[int] | None = None) -> bytes:
+        """The next packet (of one of `types`); TimeoutError if none comes `within` seconds."""
+        async with asyncio.timeout(within):
+            while True:
+                p = await self._packets.get()
+                if types is None or p[3] in types:
+                    return p
+
+    async def nothing_for(self, seconds: float) -> bool:
+        """True if no packet arrives for `seconds`."""
+        try:
+            await self.packet(seconds)
+        except TimeoutError:
+            return True
+        return False
+
+    async def sip(self, within: float = 1.0) -> arcos.Sip:
+        return arcos.parse_sip(await self.packet(within, set(arcos.SIP_TYPES)))
+
+    async def sync(self) -> arcos.RobotIdentity:
+        """SYNC0, SYNC1, SYNC2 with strict echo checks."""
+        for n in (arcos.SYNC0, arcos.SYNC1):
+            self.send(n)
+            reply = await self.packet()
+            assert reply == arcos.encode(n), f"SYNC{n}: got {reply.hex(' ')}"
+        self.send(arcos.SYNC2)
+        return arcos.parse_sync2(await self.packet())
+
+    async def open_session(self, enable: bool = True) -> arcos.Sip:
+        """Sync, OPEN (and ENABLE 1); returns the first SIP."""
+        await self.sync()
+        self.send(arcos.Command.OPEN)
+        sip = await self.sip()
+        if enable:
+            self.send(arcos.Command.ENABLE, 1)
+            while not sip.motors_enabled:
+                sip = await self.sip()
+        return sip
