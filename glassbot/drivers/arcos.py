@@ -344,7 +344,7 @@ class Sip:
     not send are None.
     """
 
-    moving: bool  # type 0x33 (ARIA accepts 0x32 as well when moving; don't rely on it)
+    moving: bool  # type 0x33; MobileSim always sends 0x32, so judge motion by the speeds
     xpos: int  # uint16 as sent; the low 15 bits count
     ypos: int
     thpos: int  # int16
