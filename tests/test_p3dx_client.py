@@ -5,12 +5,14 @@ from __future__ import annotations
 import asyncio
 import math
 import os
+import tty
 from collections.abc import AsyncIterator
 from pathlib import Path
 
 import pytest
 
 from glassbot.config import BaseConfig
+from glassbot.drivers import arcos
 from glassbot.drivers.arcos import Command
 from glassbot.drivers.aria_p3dx import P3dx
 from glassbot.errors import DeviceError, DeviceLost, DeviceTimeout
@@ -29,7 +31,8 @@ def port(tmp_path: Path) -> Path:
 
 @pytest.fixture
 async def emu(port: Path) -> AsyncIterator[P3dxEmulator]:
-    async with P3dxEmulator(SimRobot(), SimClock(rate=2.0), pty_path=port) as e:
+    # A 4 sim-s (2 s real) watchdog: margin for a loaded test machine; the tests of it set their own.
+    async with P3dxEmulator(SimRobot(), SimClock(rate=2.0), pty_path=port, watchdog_s=4.0) as e:
         yield e
 
 
@@ -47,7 +50,7 @@ async def test_connect_names_the_robot_and_enables_the_motors(emu: P3dxEmulator,
     async with asyncio.timeout(10.0), P3dx(str(port)) as base:
         assert base.identity is not None and base.identity.name == "glassbot-sim"
         assert base.params.subclass == "p3dx-sh" and base.params.dist_conv == 1.0
-        assert base.config is not None and base.config.watchdog == 2000
+        assert base.config is not None and base.config.watchdog == 4000
         assert emu.firmware.motors_enabled
         first, second = await _odometry(base, 2)
         assert first.motors_enabled and not first.stalled and first.battery_v == pytest.approx(13.0)
@@ -112,12 +115,13 @@ async def test_stop_e_stop_and_reset_odometry(emu: P3dxEmulator, port: Path) -> 
             if odo.v > 0.2:
                 break
         await base.e_stop()
-        await eventually(lambda: not emu.robot.moving, "E_STOP halts the robot", within=0.5)
+        await eventually(lambda: emu.firmware.commands[Command.E_STOP] == 1, "the robot reads E_STOP")
+        assert not emu.robot.moving
         await base.set_velocity(0.5, 0.0)
         await eventually(lambda: emu.robot.v > 0.05, "driving again")
         await base.stop()
-        await eventually(lambda: emu.robot.cmd_v == 0.0, "STOP zeroes the setpoint", within=0.5)
-        assert emu.firmware.commands[Command.STOP] >= 2  # one at connect, one now
+        await eventually(lambda: emu.firmware.commands[Command.STOP] == 2, "STOP (one at connect, one now)")
+        assert emu.robot.cmd_v == 0.0
         base.reset_odometry()
         odo = (await _odometry(base, 1))[0]
         assert odo.pose.x == pytest.approx(0.0, abs=0.06)  # only what it rolled since the reset
@@ -244,6 +248,31 @@ async def test_nothing_answering_is_a_clear_timeout(tmp_path: Path) -> None:
             async with asyncio.timeout(10.0):
                 await P3dx(str(link), sync_timeout_s=0.1).connect()
     finally:
+        os.close(master)
+        os.close(slave)
+
+
+async def test_a_handshake_that_never_completes_times_out_naming_the_step(tmp_path: Path) -> None:
+    """A peer that echoes SYNC0 and SYNC1 but never answers SYNC2."""
+    master, slave = os.openpty()
+    tty.setraw(slave)
+    framer = arcos.Framer()
+
+    def echo() -> None:
+        for packet in framer.feed(os.read(master, 1024)):
+            if packet[3] in (arcos.SYNC0, arcos.SYNC1):
+                os.write(master, packet)
+
+    loop = asyncio.get_running_loop()
+    loop.add_reader(master, echo)
+    try:
+        link = tmp_path / "half-deaf"
+        link.symlink_to(os.ttyname(slave))
+        with pytest.raises(DeviceTimeout, match=r"no complete handshake within 1 s \(stuck at SYNC2\)"):
+            async with asyncio.timeout(10.0):
+                await P3dx(str(link), connect_timeout_s=1.0, sync_timeout_s=0.1).connect()
+    finally:
+        loop.remove_reader(master)
         os.close(master)
         os.close(slave)
 

@@ -80,6 +80,7 @@ async def test_motors_stay_disabled_until_enable(client: RawPtyClient, emu: P3dx
     client.send(Command.VEL, 300)
     while not (sip.moving and sip.left_vel >= 290):
         sip = await client.sip(within=2.0)
+        client.send(Command.PULSE)  # keep the (1 sim-s) watchdog fed
     assert sip.motors_enabled and sip.moving
     assert emu.robot.cmd_v == pytest.approx(0.3)
 
@@ -138,12 +139,20 @@ async def test_stop_brakes_and_e_stop_stops_at_once(client: RawPtyClient, emu: P
     client.send(Command.VEL, 500)
     await eventually(lambda: emu.robot.v > 0.4, "the robot speeds up", tick=lambda: client.send(0))
     client.send(Command.STOP)
-    await asyncio.sleep(0.02)
-    assert emu.robot.cmd_v == 0.0 and emu.robot.v > 0.2  # braking at 0.6 m/s², not yet stopped
+    speeds = []
+    async with asyncio.timeout(5.0):
+        while True:
+            sip = await client.sip()
+            client.send(Command.PULSE)
+            speeds.append((sip.left_vel + sip.right_vel) / 2)
+            if not sip.moving:
+                break
+    assert sum(1 for s in speeds if 0 < s < 400) >= 3  # braking at 0.6 m/s² takes several SIP cycles
     client.send(Command.VEL, 500)
+    await eventually(lambda: emu.robot.v > 0.4, "the robot speeds up", tick=lambda: client.send(0))
     client.send(Command.E_STOP)
-    await asyncio.sleep(0.02)
-    assert not emu.robot.moving
+    await eventually(lambda: emu.firmware.commands[Command.E_STOP] == 1, "the robot reads E_STOP")
+    assert not emu.robot.moving  # at once, not braking
 
 
 async def test_vel2_drives_the_wheels(client: RawPtyClient, emu: P3dxEmulator) -> None:

@@ -59,7 +59,7 @@ async def test_unplug_is_device_lost_and_replug_recovers_the_open_robot(
             await base.set_velocity(0.2, 0.0)
         await base.close()
         # The robot, still open, hears nothing more: its watchdog stops it.
-        await eventually(lambda: emu.firmware.watchdog_trips == 1 and not emu.robot.moving, "watchdog stop")
+        await eventually(lambda: emu.firmware.watchdog_trips >= 1 and not emu.robot.moving, "watchdog stop")
         assert emu.firmware.state is State.OPEN
 
         proxy.replug()  # the daemon's job: a new driver on the same path

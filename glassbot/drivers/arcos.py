@@ -288,13 +288,6 @@ def _payload(packet: bytes, what: str) -> memoryview:
     return body
 
 
-def packet_type(packet: bytes) -> int:
-    """The type (or command) byte of a full wire packet."""
-    if len(packet) < 4:
-        raise ArcosError(f"a packet of {len(packet)} bytes has no type byte")
-    return packet[3]
-
-
 # ------------------------------------------------------------------------------ client commands, decoded
 
 

@@ -215,7 +215,12 @@ class P3dx:
         await self.close()
 
     async def connect(self) -> None:
-        """Open the link and the robot; raises DeviceTimeout/DeviceLost/DeviceError saying why not."""
+        """Open the link and the robot; raises DeviceTimeout/DeviceLost/DeviceError saying why not.
+
+        A driver connects once: after a failure or `close()`, make a new one (the daemon does).
+        """
+        if self._link is not None or self._closed:
+            raise DeviceLost(f"P3-DX at {self.url}: this driver was already used; create a new P3dx")
         with log.bind(device="p3dx", url=self.url):
             try:
                 async with asyncio.timeout(self.connect_timeout_s):
@@ -224,10 +229,11 @@ class P3dx:
                 await self._abort_connect()
                 raise
             except TimeoutError:
+                stage = self._stage
                 await self._abort_connect()
                 raise DeviceTimeout(
                     f"P3-DX at {self.url}: no complete handshake within {self.connect_timeout_s:g} s "
-                    f"(stuck at {self._stage})"
+                    f"(stuck at {stage})"
                 ) from None
             except BaseException:
                 await self._abort_connect()

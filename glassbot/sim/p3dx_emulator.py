@@ -88,6 +88,8 @@ class P3dxFirmware:
         sonar_cycle_s: float = 0.04,
         sonar_range: SonarRange | None = None,
     ) -> None:
+        if not 0.001 <= sip_cycle_s <= 0.255:
+            raise ValueError(f"sip_cycle_s must be 0.001..0.255 s (a byte of ms), got {sip_cycle_s}")
         if flash_baud not in arcos.BAUD_TO_CODE:
             raise ValueError(f"flash_baud must be one of {sorted(arcos.BAUD_TO_CODE)}, got {flash_baud}")
         self.robot = robot
@@ -587,10 +589,6 @@ class P3dxEmulator:
             raise RuntimeError("the emulator has no TCP port (or is not started)")
         host, port = self._server.sockets[0].getsockname()[:2]
         return str(host), int(port)
-
-    @property
-    def pty_link(self) -> _PtyLink | None:
-        return self._pty
 
     async def start(self) -> None:
         self.robot.advance_to(self.clock.now())

@@ -18,7 +18,6 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import os
-import termios
 import tty
 from pathlib import Path
 
@@ -158,16 +157,3 @@ async def abandon_open_session(path: str | os.PathLike[str], *, switch_to_baud: 
             await client.sip()  # the robot now talks at the new rate
     finally:
         client.close()
-
-
-def line_rate(path: str | os.PathLike[str]) -> int:
-    """The baud rate currently set on a pty (by whoever set it last)."""
-    fd = os.open(path, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
-    try:
-        speed = termios.tcgetattr(fd)[5]
-    finally:
-        os.close(fd)
-    for rate in (9600, 19200, 38400, 57600, 115200):
-        if getattr(termios, f"B{rate}") == speed:
-            return rate
-    return 0
