@@ -52,8 +52,8 @@ class Framer:
     """Cuts a byte stream into CoLa-B payloads; never raises.
 
     Resyncs on the next magic after garbage, an impossible length (0 or > `max_frame`) or a bad
-    checksum; counts `garbage_bytes` and `bad_checksums`. `cola_a_seen` turns true on an STX-framed
-    ASCII telegram (``02 73``, STX + "s"), i.e. the peer speaks CoLa-A.
+    checksum; counts `garbage_bytes` and `bad_checksums`. `cola_a_frames` counts STX-framed ASCII
+    telegrams (``02 73``, STX + "s") among the garbage: a peer that speaks CoLa-A.
     """
 
     def __init__(self, max_frame: int = MAX_FRAME) -> None:
@@ -61,7 +61,7 @@ class Framer:
         self._max = max_frame
         self.garbage_bytes = 0
         self.bad_checksums = 0
-        self.cola_a_seen = False
+        self.cola_a_frames = 0  # STX + "s" seen in the garbage: CoLa-A telegrams
 
     def feed(self, data: bytes) -> list[bytes]:
         buf = self._buf
@@ -98,9 +98,7 @@ class Framer:
     def _drop(self, n: int) -> None:
         if n <= 0:
             return
-        dropped = self._buf[:n]
-        if not self.cola_a_seen and b"\x02s" in dropped:
-            self.cola_a_seen = True
+        self.cola_a_frames += self._buf.count(b"\x02s", 0, n)
         self.garbage_bytes += n
         del self._buf[:n]
 
