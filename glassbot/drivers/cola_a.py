@@ -99,6 +99,7 @@ class Framer:
     def __init__(self, max_frame: int = MAX_FRAME) -> None:
         self._buf = bytearray()
         self._checked = 1  # buf[1:_checked] is known to hold no STX and no ETX
+        self._recent = b""  # the last bytes fed, to see the CoLa-B magic across reads
         self._max = max_frame
         self.garbage_bytes = 0
         self.discarded_frames = 0
@@ -110,8 +111,10 @@ class Framer:
 
     def feed(self, data: bytes) -> list[bytes]:
         buf = self._buf
-        if not self.cola_b_seen and COLA_B_MAGIC in buf[-3:] + data:
-            self.cola_b_seen = True
+        if not self.cola_b_seen:
+            window = self._recent + data
+            self.cola_b_seen = COLA_B_MAGIC in window
+            self._recent = window[-3:]
         buf += data
         out: list[bytes] = []
         while buf:

@@ -313,8 +313,10 @@ class Lms100:
             raise DeviceLost(f"{self.where}: cannot connect: {err.strerror or err}") from None
         sock = self._writer.get_extra_info("socket")
         if sock is not None:
-            # A peer that vanishes (power cut, cable) is noticed even when no request is pending.
+            # A peer that vanishes (power cut, cable) is noticed even when no request is pending;
+            # requests are tiny and each waits for its answer: do not let Nagle hold them back.
             sock.setsockopt(socket.SOL_SOCKET, socket.SO_KEEPALIVE, 1)
+            sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         self._task = asyncio.create_task(self._read_loop(), name=f"lms100-reader {self.host}:{self.port}")
         try:
             await self._start_up()

@@ -44,6 +44,7 @@ import argparse
 import asyncio
 import contextlib
 import math
+import socket
 import struct
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
@@ -339,6 +340,9 @@ class Lms100Emulator:
         assert task is not None
         self._handlers.add(task)
         peer = writer.get_extra_info("peername")
+        sock = writer.get_extra_info("socket")
+        if sock is not None:  # each telegram goes out when it is ready, not when an ACK lets Nagle go
+            sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         session = _Session(writer, self._state.dialect, peer=str(peer))
         self._sessions.add(session)
         framer_a = cola_a.Framer()
