@@ -5,8 +5,8 @@ transmission); they wrap every 2³² µs ≈ 71.6 min and run at the device's cr
 simulation clock's rate in the emulator), not at the host's. Each received telegram gives one pair
 (transmission tick, host receive time). Over the recent pairs we fit host = a + b·device:
 
-- the slope b by least squares (it absorbs crystal drift and a simulation rate ≠ 1), once the pairs
-  span `min_span_s`; before that b = 1;
+- the slope b along the lower envelope (the least-delayed pair in each half of the window), once
+  the pairs span `min_span_s`; before that b = 1. It absorbs crystal drift and a simulation rate ≠ 1;
 - the offset a along the lower envelope, i.e. from the pair that arrived with the least delay, so
   that queueing bursts (a stalled link that catches up) do not drag the stamps late.
 
@@ -94,18 +94,25 @@ class TickClock:
         self._pairs.append((tick, host_time))
 
     def _fit(self) -> None:
-        ticks = np.fromiter((p[0] for p in self._pairs), dtype=np.float64, count=len(self._pairs))
-        hosts = np.fromiter((p[1] for p in self._pairs), dtype=np.float64, count=len(self._pairs))
+        n = len(self._pairs)
+        ticks = np.fromiter((p[0] for p in self._pairs), dtype=np.float64, count=n)
+        hosts = np.fromiter((p[1] for p in self._pairs), dtype=np.float64, count=n)
         x = (ticks - self._origin) * self._tick_s
-        span = float(x.max() - x.min())
-        if span >= self._min_span:
-            xm, ym = x.mean(), hosts.mean()
-            var = float(((x - xm) ** 2).sum())
-            b = float(((x - xm) * (hosts - ym)).sum()) / var
-            # A slope that is not even near the nominal one means a burst dominated the window.
-            if 0.01 < b < 100.0:
-                self._b = b
-        self._a = float((hosts - self._b * x).min())
+        b = self._b
+        if n >= 4 and x[-1] - x[0] >= self._min_span:
+            # The slope of the lower envelope: the least-delayed pair of each half of the window,
+            # chosen with the current slope, twice. Late pairs (bursts) never enter it.
+            half = n // 2
+            for _ in range(2):
+                r = hosts - b * x
+                i = int(np.argmin(r[:half]))
+                j = half + int(np.argmin(r[half:]))
+                if x[j] - x[i] >= self._min_span / 2:
+                    candidate = (hosts[j] - hosts[i]) / (x[j] - x[i])
+                    if 0.01 < candidate < 100.0:
+                        b = float(candidate)
+        self._b = b
+        self._a = float((hosts - b * x).min())
 
     def to_host(self, tick: int) -> float:
         """Host time of a device tick near the recent ones (e.g. a scan's generation tick)."""

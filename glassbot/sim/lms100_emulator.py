@@ -66,6 +66,8 @@ FULL_STOP = 2250000  # 225°
 FREQUENCIES = (2500, 5000)  # 25 Hz, 50 Hz in 1/100 Hz
 RESOLUTIONS = (2500, 5000)  # 0.25°, 0.5° in 1/10000°
 DEFAULT_PASSWORDS = {2: "B21ACE26", 3: "F4724744", 4: "81BE23AA"}
+# Simulated seconds the emulator's own loop may lag before it gives up on its backlog.
+MAX_LAG = 1.0
 # TelegramError.reason → the sFA code a unit answers to a bad parameter list.
 _PARAM_ERRORS = {"missing": 0x08, "trailing": 0x07, "invalid": 0x11, "overflow": 0x10, "value": 0x05}
 
@@ -311,6 +313,10 @@ class Lms100Emulator:
     @property
     def clients(self) -> int:
         return len(self._sessions)
+
+    @property
+    def streaming_clients(self) -> int:
+        return sum(1 for s in self._sessions if s.streaming)
 
     def stlms(self) -> int:
         if self.booting:
@@ -629,19 +635,22 @@ class Lms100Emulator:
                 k = max(0, math.ceil((self.clock.now() - self._ready_at) / cfg.period))
             t_gen = self._ready_at + k * cfg.period
             t_send = t_gen + self._sweep_time(cfg) + 0.0005
-            await self.clock.sleep_until(t_send)
-            if not (s.streaming and self._ready()) or epoch != self._epoch:
-                continue
             now = self.clock.now()
-            if now - t_send > cfg.period:  # this loop fell behind: skip to the newest scan
+            if now < t_send:
+                await self.clock.sleep_until(t_send)
+                continue  # look at the state again: it may have changed while we slept
+            if now - t_send > MAX_LAG:
+                # The emulator itself was stalled (not the client): resume at the newest scan.
                 k = math.floor((now - self._ready_at - self._sweep_time(cfg)) / cfg.period)
-                t_gen = self._ready_at + k * cfg.period
+                continue
+            # A late loop sends its backlog: a real unit's scans do not get lost in its own CPU.
             if s.writer.transport.get_write_buffer_size() <= self.max_send_buffer:
                 telegram = self._telegram(k, t_gen, now, "sSN")
-                self._send(
-                    s, cola_a.encode_scan(telegram) if s.dialect == "A" else cola_b.encode_scan(telegram)
-                )
+                encode = cola_a.encode_scan if s.dialect == "A" else cola_b.encode_scan
+                self._send(s, encode(telegram))
+            # else: the client does not keep up; like a real unit, skip (the scan counter shows it)
             k += self._state.data.rate
+            await asyncio.sleep(0)
 
     def _sweep_time(self, cfg: ScanCfg) -> float:
         start, stop = self._state.output
