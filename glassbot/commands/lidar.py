@@ -3,7 +3,9 @@
 ``info`` reads identity, firmware, serial, scan config and state without changing anything.
 ``scan`` runs the driver's full start-up (login, scan config, measuring, streaming) and prints one
 summary per scan: counters, measured rate, valid beams, nearest range; ``--json`` prints one JSON
-object per line instead. Host and port default to the config's ``lidar`` section.
+object per line instead. It stops streaming when done but leaves the unit measuring, so that it
+does not disturb a daemon using the same unit. Host and port default to the config's ``lidar``
+section.
 """
 
 from __future__ import annotations
@@ -44,7 +46,7 @@ def register(sub: Any, common: argparse.ArgumentParser) -> None:
 
 def _lidar(args: argparse.Namespace, measure: bool) -> Lms100:
     cfg, _ = config.load_effective(args.config)
-    overrides: dict[str, Any] = {"measure": measure}
+    overrides: dict[str, Any] = {"measure": measure, "stop_on_close": False}
     if args.host is not None:
         overrides["host"] = args.host
     if args.port is not None:

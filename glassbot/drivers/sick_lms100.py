@@ -177,7 +177,17 @@ _SENTINEL = None
 
 
 class Lms100:
-    """One connection to one LMS1xx. Not reusable: after `close()` or a failure, make a new one."""
+    """One connection to one LMS1xx. Not reusable: after `close()` or a failure, make a new one.
+
+    Keywords: the wanted ``scan_frequency_hz`` (25/50) and ``angular_resolution_deg`` (0.25/0.5),
+    ``rssi`` (16-bit remission as `LaserScan.intensities`), ``access_level``/``password_hash`` for
+    ``SetAccessMode``; timeouts in seconds: ``connect_timeout``, ``request_timeout`` (each answer),
+    ``ready_timeout`` (until STlms 7), ``stale_timeout`` (no scan for this long fails the link;
+    default 10 scan periods, at least 0.5 s), ``close_timeout``; ``ready_poll_interval`` between
+    STlms polls; ``queue_size`` scans kept for a slow consumer; ``measure=False`` connects, reads the
+    identity and scan config and changes nothing (for `info` and `poll_scan`); ``stop_on_close=False``
+    leaves the unit measuring when closing (streaming is always stopped).
+    """
 
     def __init__(
         self,
