@@ -212,6 +212,7 @@ async def test_a_power_cycle_drops_connections_and_loses_unsaved_settings(emu: L
     with pytest.raises(ConnectionError):
         while True:
             await raw.scan()
+    await raw.close()
     raw = await RawCola.open(emu.port)
     assert await raw.ask(b"sRN LMPscancfg") == b"sRA LMPscancfg 1388 1 1388 FFF92230 225510"
     assert emu.streaming_clients == 0
@@ -219,6 +220,7 @@ async def test_a_power_cycle_drops_connections_and_loses_unsaved_settings(emu: L
     await raw.ask(b"sMN mLMPsetscancfg +2500 +1 +2500 -450000 +2250000")
     assert await raw.ask(b"sMN mEEwriteall") == b"sAN mEEwriteall 1"
     emu.power_cycle()
+    await raw.close()
     raw = await RawCola.open(emu.port)
     assert await raw.ask(b"sRN LMPscancfg") == b"sRA LMPscancfg 9C4 1 9C4 FFF92230 225510"
     assert await raw.ask(b"sRN ODpwrc") == b"sRA ODpwrc 3"

@@ -142,10 +142,10 @@ async def test_a_cola_b_port_is_named_and_the_fix_given() -> None:
 
 
 async def test_a_silent_peer_is_a_timeout_with_a_hint() -> None:
+    peers: list[asyncio.StreamWriter] = []
+
     async def silent(reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
-        await reader.read(1000)
-        await asyncio.sleep(5)
-        writer.close()
+        peers.append(writer)  # reads, never answers (as a CoLa-B port does with CoLa-A, say)
 
     server = await asyncio.start_server(silent, "127.0.0.1", 0)
     port = server.sockets[0].getsockname()[1]
@@ -155,8 +155,10 @@ async def test_a_silent_peer_is_a_timeout_with_a_hint() -> None:
                 await make_lidar(port, request_timeout=0.3).connect()
     finally:
         server.close()
+        for w in peers:
+            w.close()
     assert "no answer to 'sRN DeviceIdent' within 0.3 s" in str(info.value)
-    assert "CoLa-A port" in str(info.value)
+    assert "CoLa-A port" in str(info.value) and "sWN EIHstCola 0" in str(info.value)
 
 
 async def test_nothing_listening_is_device_lost() -> None:

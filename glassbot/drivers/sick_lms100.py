@@ -357,7 +357,11 @@ class Lms100:
         await self._teardown(None)
 
     async def scans(self) -> AsyncIterator[LaserScan]:
-        """Scans as they stream; raises `DeviceTimeout` when none comes for `stale_timeout`."""
+        """Scans as they stream, oldest first; ends quietly after `close()`.
+
+        Raises `DeviceTimeout` when none comes for `stale_timeout`, `DeviceLost` when the link
+        closes, `DialectError` when the peer speaks CoLa-B; the instance stays failed after that.
+        """
         if not self._streaming and self._failure is None and not self._closed:
             raise RuntimeError("not streaming: connect() first (with measure=True)")
         while True:
@@ -576,7 +580,8 @@ class Lms100:
                 if self._replies == 0:
                     hint = (
                         f"; nothing at all came back: is this an LMS1xx on its CoLa-A port "
-                        f"({COLA_A_PORT} by default)? A port switched to CoLa-B ignores CoLa-A requests"
+                        f"({COLA_A_PORT} by default)? A port switched to CoLa-B ignores CoLa-A requests; "
+                        "'sWN EIHstCola 0' (e.g. from SOPAS ET) switches it back"
                     )
                 raise DeviceTimeout(
                     f"{self.where}: no answer to '{request}' within {timeout:g} s{hint}"

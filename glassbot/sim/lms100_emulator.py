@@ -174,6 +174,7 @@ class Lms100Emulator:
         self._server: asyncio.Server | None = None
         self._sessions: set[_Session] = set()
         self._handlers: set[asyncio.Task[None]] = set()
+        self._streams: set[asyncio.Task[None]] = set()
         self.telegram_counter = 0
         self.power_cycles = 0
         self._power_on = 0.0
@@ -247,10 +248,11 @@ class Lms100Emulator:
         # Aborting the transports ends the handlers (their read returns b""); cancelling them
         # instead makes asyncio's start_server log a spurious error.
         self._drop_sessions()
-        if self._handlers:
+        pending = self._handlers | self._streams
+        if pending:
             with contextlib.suppress(TimeoutError):
                 async with asyncio.timeout(1.0):
-                    await asyncio.gather(*self._handlers, return_exceptions=True)
+                    await asyncio.gather(*pending, return_exceptions=True)
         if self._server is not None:
             with contextlib.suppress(TimeoutError):
                 async with asyncio.timeout(1.0):
@@ -614,7 +616,10 @@ class Lms100Emulator:
     def _set_streaming(self, s: _Session, on: bool) -> None:
         s.streaming = on
         if on and (s.stream_task is None or s.stream_task.done()):
-            s.stream_task = asyncio.create_task(self._stream(s), name=f"lms100-emulator stream {s.peer}")
+            task = asyncio.create_task(self._stream(s), name=f"lms100-emulator stream {s.peer}")
+            self._streams.add(task)
+            task.add_done_callback(self._streams.discard)
+            s.stream_task = task
 
     def _scan_now(self, command: str) -> ScanTelegram:
         """The last completed scan (for a poll)."""
