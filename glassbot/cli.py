@@ -17,6 +17,10 @@ COMMAND_MODULES: tuple[str, ...] = (
     "glassbot.commands.config",
     "glassbot.commands.lidar",
     "glassbot.commands.base",
+    "glassbot.commands.sim",
+    "glassbot.commands.daemon",
+    "glassbot.commands.mission",
+    "glassbot.commands.demo",
 )
 
 EXIT_OK = 0

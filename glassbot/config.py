@@ -139,8 +139,13 @@ class MapperConfig(_Section, frozen=True):
 
 class PlannerConfig(_Section, frozen=True):
     robot_radius_m: Positive = 0.26  # P3-DX
-    margin_m: NonNegative = 0.05
-    candidates_blocked: bool = True
+    # Covers the half-cell diagonal (0.106 m at 15 cm cells: inflation is measured between cell
+    # centres, a surface may lie that much nearer) and a little tracking error.
+    margin_m: NonNegative = 0.12
+    # Candidates are SDC 1-4: a phantom or a stray echo seen a few times. Glass the robot drives past
+    # climbs into the hundreds within seconds (see docs/planner.md), so only OBSTACLE blocks by default;
+    # a blocking candidate near a goal made the env1 demo fail with goal_blocked.
+    candidates_blocked: bool = False
     unknown_free: bool = True
     # A start inside the inflation (robot against a wall) is led out to the nearest free cell no
     # farther than this; beyond it the start counts as boxed in (docs/planner.md).

@@ -102,6 +102,14 @@ class ControlServer:
 
     async def _serve(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
         try:
+            await self._converse(reader, writer)
+        except asyncio.CancelledError:
+            # Shutdown cancels connection handlers; asyncio (3.11) logs a handler that ends cancelled
+            # as an error, and nothing awaits this task, so it ends quietly instead.
+            writer.close()
+
+    async def _converse(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+        try:
             while True:
                 try:
                     line = await reader.readuntil(b"\n")

@@ -203,7 +203,15 @@ class Daemon:
             await self._end(MissionState.SUCCEEDED)
             return
         if hold is None and cmd.v > 0:
-            hold = self._obstacle_ahead(scan, pose, cmd.v)
+            ahead = self._obstacle_ahead(scan, pose, cmd.v)
+            if ahead is not None:
+                # Turning in place moves no part of the footprint forward: keep the follower's turn.
+                self.follower.reset_motion()
+                self._last_replan = -math.inf  # look for a way around on the next scan
+                if ahead != self.hold:
+                    _log.warning("obstacle ahead: not driving forward", reason=str(ahead))
+                await self._command(0.0, cmd.omega, hold=ahead)
+                return
         if hold is not None:
             self.follower.reset_motion()
             self._last_replan = -math.inf  # look for a way around on the next scan
@@ -251,8 +259,8 @@ class Daemon:
         self.plan = new
         g = self.grid
         self._path_xy = (
-            g.origin_x + (new.path[:, 1] + 0.5) * g.resolution,
-            g.origin_y + (new.path[:, 0] + 0.5) * g.resolution,
+            g.origin_x + (new.path[:, 1].astype(np.float64) + 0.5) * g.resolution,
+            g.origin_y + (new.path[:, 0].astype(np.float64) + 0.5) * g.resolution,
         )
         self.follower.set_path(list(new.waypoints))
         mission.state = MissionState.DRIVING

@@ -68,7 +68,9 @@ def base_fault(odo: Odometry) -> Hold | None:
 
 def _stopping_box(cfg: SafetyConfig, v: float) -> tuple[float, float]:
     """The box ahead of the robot (robot frame) that must be clear to drive forward at speed v."""
-    return ROBOT_FRONT_M + cfg.stopping_distance_m + 0.5 * v * v, ROBOT_HALF_WIDTH_M + 0.05
+    # As wide as the robot: the planner keeps its path clear of obstacles by the robot's radius plus a
+    # margin, so an obstacle beside the path is never inside this box, one ahead always is.
+    return ROBOT_FRONT_M + cfg.stopping_distance_m + 0.5 * v * v, ROBOT_HALF_WIDTH_M
 
 
 def beam_ahead(cfg: SafetyConfig, scan: LaserScan, mount: Mount, v: float) -> bool:

@@ -22,7 +22,7 @@ mapper:                    # Table 1 of Jung et al. 2020
 planner:
   robot_radius_m: 0.26
   margin_m: 0.05
-  candidates_blocked: true
+  candidates_blocked: false   # true: unconfirmed glass candidates block too (more cautious, more refusals)
 follower:
   max_v_m_s: 0.3
   max_omega_rad_s: 0.8

@@ -77,15 +77,15 @@ def test_a_plan_through_the_door() -> None:
     assert not p.blocked_by(classes)
 
 
-def test_candidates_block_by_default_and_not_when_configured() -> None:
+def test_candidates_block_only_when_configured() -> None:
     classes, grid = two_rooms()
     classes[13:39, 30] = CAND  # the wall below the door is glass nobody has confirmed
     start, goal = (0.0, 6.5), (6.5, 6.5)
-    blocked_cfg = PlannerConfig()
+    blocked_cfg = PlannerConfig(candidates_blocked=True)
     around = plan(classes, start, goal, grid=grid, config=blocked_cfg)
     check_plan(around, classes, blocked_cfg)
     assert not any(classes[c] == CAND for c in around.cells)
-    open_cfg = PlannerConfig(candidates_blocked=False)
+    open_cfg = PlannerConfig()  # the default: only confirmed obstacles block
     through = plan(classes, start, goal, grid=grid, config=open_cfg)
     check_plan(through, classes, open_cfg)
     assert any(classes[c] == CAND for c in through.cells)
@@ -117,14 +117,14 @@ def test_a_goal_inside_an_obstacle_is_an_error_that_says_where_and_why() -> None
     assert isinstance(err.value, GlassbotError)
     classes[20, 30] = CAND
     with pytest.raises(GoalBlocked, match="candidates_blocked"):
-        plan(classes, (0.0, 5.0), wall, grid=grid)
+        plan(classes, (0.0, 5.0), wall, grid=grid, config=PlannerConfig(candidates_blocked=True))
 
 
 def test_a_goal_in_the_inflation_is_an_error() -> None:
     classes, grid = two_rooms()
-    near_wall = xy(grid, (20, 28))  # 2 cells = 0.30 m from the wall, inside 0.26 + 0.05 m
+    near_wall = xy(grid, (20, 28))  # 2 cells = 0.30 m from the wall, inside 0.26 + 0.12 m
     with pytest.raises(
-        GoalBlocked, match=r"inside the inflation.*within 0\.31 m \(robot radius 0\.26 m"
+        GoalBlocked, match=r"inside the inflation.*within 0\.38 m \(robot radius 0\.26 m \+ margin 0\.12 m"
     ) as err:
         plan(classes, (0.0, 5.0), near_wall, grid=grid)
     assert err.value.in_inflation
@@ -174,10 +174,11 @@ def test_a_start_boxed_in_beyond_the_escape_distance_is_an_error() -> None:
     classes[2:10, 17:19] = FREE  # a slot 0.30 m wide into it: all of the slot is in the inflation
     grid = GridSpec(RES, 30, 30)
     start, goal = xy(grid, (3, 17)), xy(grid, (20, 20))
-    # The nearest cell outside the inflation is (11, 17), 8 cells = 1.2 m away.
+    # With 0.26 + 0.05 m of inflation the nearest cell outside it is (11, 17), 8 cells = 1.2 m away.
+    narrow = PlannerConfig(margin_m=0.05)
     with pytest.raises(StartBlocked, match=r"no free cell is within planner\.start_escape_m = 0\.50 m"):
-        plan(classes, start, goal, grid=grid)
-    cfg = PlannerConfig(start_escape_m=1.2)
+        plan(classes, start, goal, grid=grid, config=narrow)
+    cfg = PlannerConfig(margin_m=0.05, start_escape_m=1.2)
     p = plan(classes, start, goal, grid=grid, config=cfg)
     check_plan(p, classes, cfg)
     assert p.escape_cells == 8
@@ -212,7 +213,7 @@ def test_blocked_by_sees_new_obstacles_on_or_near_the_path_only() -> None:
     assert p.blocked_by(on_path)
     assert 0 <= p.first_blocked(on_path) <= k
     beside = classes.copy()
-    beside[r + 2, c] = CAND  # 0.30 m from the path: inside the inflation
+    beside[r + 2, c] = OBST  # 0.30 m from the path: inside the inflation
     assert p.blocked_by(beside)
     assert not p.blocked_by(beside, begin=len(p.cells))
     far = classes.copy()

@@ -45,7 +45,9 @@ def test_systemd_analyze_verify(tmp_path: Path) -> None:
     exe = Path(sys.prefix) / "bin" / "glassbot"
     unit = tmp_path / "glassbot.service"
     unit.write_text(UNIT.read_text().replace("/opt/glassbot/venv/bin/glassbot", str(exe)))
-    out = subprocess.run(["systemd-analyze", "verify", "--man=no", str(unit)], capture_output=True, text=True)
+    out = subprocess.run(
+        ["systemd-analyze", "verify", "--man=no", str(unit)], capture_output=True, text=True, check=False
+    )
     assert out.returncode == 0, out.stderr
     assert "glassbot.service" not in out.stderr, out.stderr  # no warnings about our unit
 

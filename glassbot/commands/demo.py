@@ -1,0 +1,81 @@
+"""`glassbot demo`: the simulator, the daemon and a mission past the glass, in one command."""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from glassbot import config
+
+
+def register(sub: Any, common: argparse.ArgumentParser) -> None:
+    p = sub.add_parser("demo", parents=[common], help="simulate a mission past the glass, end to end")
+    p.add_argument("--world", default="env1", help="built-in world or YAML file (default: env1)")
+    p.add_argument("--goal", help="a named goal of the world (default: its first)")
+    p.add_argument("--out", default="out/demo", help="where the map and its picture go (default: out/demo)")
+    p.add_argument("--rate", type=float, default=1.0, help="simulated seconds per real second (default: 1)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--timeout", type=float, default=300.0, help="mission timeout, seconds (default: 300)")
+    p.add_argument("--json", action="store_true", help="end with the summary as one JSON object")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from glassbot.demo import demo, prepare
+    from glassbot.commands.mission import progress_line
+    from glassbot.sim.world import World, WorldError
+
+    try:
+        cfg, _ = config.load_effective(args.config)
+        world = World.load(args.world)
+    except (config.ConfigError, WorldError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    if args.goal is not None and args.goal not in world.goals:
+        print(
+            f"error: world {world.name} has no goal {args.goal!r}; it has: {', '.join(world.goals)}",
+            file=sys.stderr,
+        )
+        return 2
+    if not world.goals:
+        print(f"error: world {world.name} names no goals; add one under `goals:`", file=sys.stderr)
+        return 2
+    print(f"compiling kernels, starting the simulator ({world.name}) and the daemon ...", flush=True)
+    prepare(cfg)
+    tty = sys.stdout.isatty()
+    last = [""]
+
+    def show(status: dict[str, Any]) -> None:
+        line = progress_line(status)
+        if line != last[0]:
+            print(("\r" + line) if tty else line, end="" if tty else "\n", flush=True)
+            last[0] = line
+
+    result = asyncio.run(
+        demo(
+            cfg,
+            world,
+            args.goal,
+            Path(args.out),
+            rate=args.rate,
+            seed=args.seed,
+            timeout_s=args.timeout,
+            on_status=None if args.json else show,
+        )
+    )
+    if tty and not args.json:
+        print()
+    s = result.summary()
+    print(
+        f"{result.result}{': ' + str(result.reason) if result.reason else ''} in {result.duration_s:.1f} s; "
+        f"driven {result.path_length_m:.2f} m, {result.replans} replans, {result.collisions} collisions"
+    )
+    for f in result.map_files:
+        print(f"  {f}")
+    if args.json:
+        print(json.dumps(s))
+    return 0 if result.result == "succeeded" and result.collisions == 0 else 1

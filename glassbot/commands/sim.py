@@ -1,0 +1,126 @@
+"""`glassbot sim`: serve the emulated LMS100 and P3-DX over one simulated world, until Ctrl-C.
+
+`glassbot sim --world W --render out.png` instead draws the world, a drive's path and one scan.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import sys
+from typing import Any
+
+from glassbot import config
+
+
+def register(sub: Any, common: argparse.ArgumentParser) -> None:
+    p = sub.add_parser("sim", parents=[common], help="serve both emulated devices over a simulated world")
+    p.add_argument(
+        "--world",
+        help="built-in name (env1, env2, env3, corridor, meeting_room) or a YAML file (default: sim.world)",
+    )
+    p.add_argument("--lidar-port", type=int, help="LMS100 TCP port (default: sim.lidar_port; 0 = any)")
+    base = p.add_mutually_exclusive_group()
+    base.add_argument("--base-pty", metavar="PATH", help="serve the P3-DX on a pty behind this symlink")
+    base.add_argument(
+        "--base-port", type=int, help="serve the P3-DX on this TCP port (default: sim.base_port)"
+    )
+    p.add_argument("--rate", type=float, help="simulated seconds per real second (default: sim.rate)")
+    p.add_argument("--seed", type=int, help="noise seed (default: sim.seed)")
+    p.add_argument("--render", metavar="PNG", help="draw the world, a drive and one scan to PNG, then exit")
+    p.add_argument("--drive", help="with --render: which of the world's drives (default: the first)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from glassbot.sim.world import World, WorldError
+
+    try:
+        cfg, _ = config.load_effective(args.config)
+        world = World.load(args.world or cfg.sim.world)
+    except (config.ConfigError, WorldError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    seed = cfg.sim.seed if args.seed is None else args.seed
+    if args.render:
+        return _render(args, world, cfg, seed)
+    rate = cfg.sim.rate if args.rate is None else args.rate
+    if rate <= 0:
+        print("error: --rate must be positive", file=sys.stderr)
+        return 2
+    return asyncio.run(_serve(args, world, cfg, seed, rate))
+
+
+async def _serve(args: argparse.Namespace, world: Any, cfg: config.Config, seed: int, rate: float) -> int:
+    from glassbot.sim.runner import Simulation
+
+    lidar_port = cfg.sim.lidar_port if args.lidar_port is None else args.lidar_port
+    base_port = None if args.base_pty else (cfg.sim.base_port if args.base_port is None else args.base_port)
+    sim = Simulation(
+        world,
+        rate=rate,
+        seed=seed,
+        mount=cfg.lidar.mount,
+        lidar_port=lidar_port,
+        base_pty=args.base_pty,
+        base_port=base_port,
+    )
+    try:
+        await sim.start()
+    except OSError as err:
+        print(
+            f"error: cannot listen: {err} (is another simulator running? pick other ports)", file=sys.stderr
+        )
+        return 1
+    eps = sim.endpoints
+    print(
+        f"world {world.name}: lidar at {eps.lidar_host}:{eps.lidar_port}, base at {eps.base_url}, "
+        f"rate {rate:g}x. Ctrl-C stops.",
+        flush=True,
+    )
+    print(
+        f"  glassbot daemon with lidar.host={eps.lidar_host} lidar.port={eps.lidar_port} "
+        f"base.port={eps.base_url}",
+        flush=True,
+    )
+    try:
+        await asyncio.Event().wait()
+    except asyncio.CancelledError:
+        pass
+    finally:
+        await sim.close()
+        print(f"stopped: {sim.collisions} collisions, {sim.trail.length():.2f} m driven", flush=True)
+    return 0
+
+
+def _render(args: argparse.Namespace, world: Any, cfg: config.Config, seed: int) -> int:
+    import numpy as np
+
+    from glassbot.mapper.geometry import sensor_pose
+    from glassbot.sim.laser import LaserModel
+    from glassbot.sim.render import RenderError, render
+
+    names = list(world.drives)
+    name = args.drive or (names[0] if names else None)
+    if name is not None and name not in world.drives:
+        print(
+            f"error: world {world.name} has no drive {name!r}; it has: {', '.join(names) or 'none'}",
+            file=sys.stderr,
+        )
+        return 2
+    trajectory = world.trajectory(name) if name is not None else None
+    pose = trajectory.pose(len(trajectory) // 2) if trajectory is not None else world.start
+    scan = LaserModel(np.random.default_rng(seed)).scan(world, sensor_pose(pose, cfg.lidar.mount))
+    try:
+        out = render(
+            args.render,
+            world,
+            trajectory=trajectory,
+            scan=scan,
+            title=f"{world.name}: drive {name or '-'}, one scan mid-way",
+        )
+    except RenderError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 1
+    print(out)
+    return 0

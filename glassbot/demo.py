@@ -1,0 +1,133 @@
+"""The end-to-end demo: the simulator, the daemon and one mission past the glass, in one command.
+
+The simulator runs in a thread of its own and serves both devices exactly as `glassbot sim` does;
+the daemon runs here against them over TCP and a pty, and the mission is started through the
+control socket, as `glassbot goto` would. The daemon cannot tell it from the robot.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import msgspec
+
+from glassbot import log
+from glassbot.config import Config
+from glassbot.control_client import ControlClient
+from glassbot.daemon import Daemon, warm_up
+from glassbot.sim.runner import Endpoints, Simulation, SimulationThread
+from glassbot.sim.world import World
+
+_log = log.get_logger(__name__)
+
+TERMINAL = ("succeeded", "failed", "aborted")
+
+
+@dataclass(frozen=True, slots=True)
+class DemoResult:
+    result: str
+    reason: str | None
+    detail: str | None
+    world: str
+    goal_world: tuple[float, float]
+    duration_s: float
+    path_length_m: float
+    replans: int
+    collisions: int
+    map_files: list[str]
+
+    def summary(self) -> dict[str, Any]:
+        return msgspec.to_builtins(self)  # type: ignore[no-any-return]
+
+
+def daemon_config(base: Config, eps: Endpoints, run_dir: Path, mission_timeout_s: float) -> Config:
+    """The config that points the daemon at the simulator's devices."""
+    r = msgspec.structs.replace
+    return r(
+        base,
+        lidar=r(base.lidar, host=eps.lidar_host, port=eps.lidar_port),
+        base=r(base.base, port=eps.base_url),
+        daemon=r(
+            base.daemon,
+            socket_path=str(run_dir / "control.sock"),
+            state_dir=str(run_dir),
+            mission_timeout_s=mission_timeout_s,
+        ),
+    )
+
+
+async def run_mission(
+    daemon: Daemon,
+    goal: tuple[float, float],
+    timeout_s: float,
+    on_status: Callable[[dict[str, Any]], None] | None = None,
+) -> dict[str, Any]:
+    """Start a mission through the control socket and follow it to its end; returns the last status."""
+    async with asyncio.timeout(timeout_s):
+        await daemon.lidar.up.wait()
+        await daemon.base.up.wait()
+        async with ControlClient(daemon.control.path) as client:
+            started = await client.call("mission.start", x=goal[0], y=goal[1])
+            async for event in client.events():
+                status: dict[str, Any] = event["params"]
+                if on_status is not None:
+                    on_status(status)
+                mission = status.get("mission") or {}
+                if mission.get("id") == started["id"] and mission.get("state") in TERMINAL:
+                    return status
+    raise AssertionError("unreachable")  # pragma: no cover (the event stream does not end)
+
+
+async def demo(
+    cfg: Config,
+    world: World,
+    goal_name: str | None,
+    out_dir: Path,
+    *,
+    rate: float = 1.0,
+    seed: int = 0,
+    timeout_s: float = 300.0,
+    on_status: Callable[[dict[str, Any]], None] | None = None,
+) -> DemoResult:
+    goal_pose = world.goals[goal_name] if goal_name else next(iter(world.goals.values()))
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="glassbot-demo-") as tmp:
+        run_dir = Path(tmp)
+        sim = Simulation(world, rate=rate, seed=seed, mount=cfg.lidar.mount, base_pty=run_dir / "p3dx")
+        with SimulationThread(sim) as eps:
+            dcfg = daemon_config(cfg, eps, out_dir, mission_timeout_s=timeout_s)
+            daemon = Daemon(dcfg, socket_path=run_dir / "control.sock", state_dir=out_dir)
+            goal = sim.world_to_odometry(goal_pose.x, goal_pose.y)
+            started = time.monotonic()
+            runner = asyncio.create_task(daemon.run())
+            try:
+                status = await run_mission(daemon, goal, timeout_s + 30.0, on_status)
+            finally:
+                daemon.stopping.set()
+                with contextlib.suppress(Exception):
+                    await asyncio.wait_for(runner, 15.0)
+            duration = time.monotonic() - started
+            mission = status["mission"]
+            return DemoResult(
+                result=mission["state"],
+                reason=mission.get("reason"),
+                detail=mission.get("detail"),
+                world=world.name,
+                goal_world=(goal_pose.x, goal_pose.y),
+                duration_s=round(mission["elapsed_s"] if mission.get("elapsed_s") else duration, 2),
+                path_length_m=round(sim.trail.length(), 2),
+                replans=int(mission["replans"]),
+                collisions=sim.collisions,
+                map_files=[str(out_dir / f"map.{ext}") for ext in ("yaml", "pgm", "npz")],
+            )
+
+
+def prepare(cfg: Config) -> None:
+    warm_up(cfg)

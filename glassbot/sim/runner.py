@@ -1,0 +1,209 @@
+"""One world, one clock, two devices: the simulated robot behind an LMS100 and a P3-DX emulator.
+
+`Simulation` is what `glassbot sim` serves and what the demo and the end-to-end tests drive: the
+daemon reaches it over a real TCP socket (the laser) and a real pty or TCP port (the base), exactly
+as it reaches the hardware. `SimulationThread` runs one in a background thread with its own event
+loop, so a test or the demo can run the daemon in the foreground loop beside it.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import itertools
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import TracebackType
+
+import numpy as np
+
+from glassbot import log
+from glassbot.config import Mount
+from glassbot.sim.clock import SimClock
+from glassbot.sim.laser import LaserModel, LaserParams, WorldScanSource
+from glassbot.sim.lms100_emulator import Lms100Emulator
+from glassbot.sim.p3dx_emulator import P3dxEmulator
+from glassbot.sim.robot import OdometryNoise, SimRobot
+from glassbot.sim.world import World
+from glassbot.types import Pose2D
+
+_log = log.get_logger(__name__)
+
+# The P3-DX's footprint for collisions: ARIA's RobotRadius is 250 mm.
+ROBOT_RADIUS_M = 0.25
+
+
+@dataclass(frozen=True, slots=True)
+class Endpoints:
+    """Where the emulated devices listen."""
+
+    lidar_host: str
+    lidar_port: int
+    base_url: str  # a pty path or tcp://host:port, as `base.port` in the config takes it
+
+
+@dataclass(slots=True)
+class Trail:
+    """The robot's true path, sampled at each scan (for pictures and the demo's summary)."""
+
+    poses: list[Pose2D] = field(default_factory=list)
+
+    def add(self, pose: Pose2D) -> None:
+        if not self.poses or self.poses[-1].distance_to(pose) > 0.01:
+            self.poses.append(pose)
+
+    def length(self) -> float:
+        return sum(a.distance_to(b) for a, b in itertools.pairwise(self.poses))
+
+
+class Simulation:
+    def __init__(
+        self,
+        world: World,
+        *,
+        rate: float = 1.0,
+        seed: int = 0,
+        mount: Mount | None = None,
+        lidar_host: str = "127.0.0.1",
+        lidar_port: int = 0,
+        base_pty: str | Path | None = None,
+        base_port: int | None = None,
+        laser: LaserParams | None = None,
+        odometry_noise: OdometryNoise | None = None,
+        lidar_boot_delay: float = 0.0,
+    ) -> None:
+        if base_pty is None and base_port is None:
+            base_port = 0
+        self.world = world
+        self.clock = SimClock(rate)
+        self.mount = mount if mount is not None else Mount()
+        self.robot = SimRobot(
+            world.start,
+            seed=seed,
+            noise=odometry_noise,
+            collides=lambda pose: world.collides(pose, ROBOT_RADIUS_M),
+        )
+        self.trail = Trail()
+        self.scan_source = WorldScanSource(
+            world, LaserModel(np.random.default_rng(seed), laser), self._pose_now, self.mount
+        )
+        self.lidar = Lms100Emulator(
+            self.scan_source, self.clock, lidar_host, lidar_port, boot_delay=lidar_boot_delay
+        )
+        self.base = P3dxEmulator(self.robot, self.clock, pty_path=base_pty, tcp_port=base_port)
+        self._base_pty = base_pty
+
+    def _pose_now(self) -> Pose2D:
+        # The base emulator steps the robot on its own tick; catch up to the sweep's time first.
+        self.robot.advance_to(self.clock.now())
+        pose = self.robot.true_pose
+        self.trail.add(pose)
+        return pose
+
+    @property
+    def endpoints(self) -> Endpoints:
+        if self._base_pty is not None:
+            base_url = str(self._base_pty)
+        else:
+            host, port = self.base.tcp_address
+            base_url = f"tcp://{host}:{port}"
+        return Endpoints(self.lidar.host, self.lidar.port, base_url)
+
+    @property
+    def collisions(self) -> int:
+        return self.robot.collisions
+
+    def world_to_odometry(self, x: float, y: float) -> tuple[float, float]:
+        """A world point in the odometry frame that the daemon maps in (the robot's start is its origin)."""
+        s = self.world.start
+        dx, dy = x - s.x, y - s.y
+        c, sn = np.cos(s.theta), np.sin(s.theta)
+        return float(c * dx + sn * dy), float(-sn * dx + c * dy)
+
+    async def start(self) -> None:
+        await self.lidar.start()
+        try:
+            await self.base.start()
+        except BaseException:
+            await self.lidar.close()
+            raise
+        _log.info(
+            "simulation running", world=self.world.name, rate=self.clock.rate, **vars_of(self.endpoints)
+        )
+
+    async def close(self) -> None:
+        with contextlib.suppress(Exception):
+            await self.base.close()
+        with contextlib.suppress(Exception):
+            await self.lidar.close()
+
+    async def __aenter__(self) -> Simulation:
+        await self.start()
+        return self
+
+    async def __aexit__(
+        self, et: type[BaseException] | None, e: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        await self.close()
+
+
+def vars_of(endpoints: Endpoints) -> dict[str, object]:
+    return {"lidar": f"{endpoints.lidar_host}:{endpoints.lidar_port}", "base": endpoints.base_url}
+
+
+class SimulationThread:
+    """A `Simulation` in a thread of its own: ``with SimulationThread(sim) as eps: …``."""
+
+    def __init__(self, sim: Simulation, start_timeout: float = 10.0) -> None:
+        self.sim = sim
+        self._start_timeout = start_timeout
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self._thread: threading.Thread | None = None
+        self._ready = threading.Event()
+        self._stop: asyncio.Event | None = None
+        self._error: BaseException | None = None
+
+    def __enter__(self) -> Endpoints:
+        self._thread = threading.Thread(target=self._main, name="glassbot-sim", daemon=True)
+        self._thread.start()
+        if not self._ready.wait(self._start_timeout):
+            raise TimeoutError(f"the simulation did not start within {self._start_timeout} s")
+        if self._error is not None:
+            raise RuntimeError(f"the simulation failed to start: {self._error}") from self._error
+        return self.sim.endpoints
+
+    def __exit__(
+        self, et: type[BaseException] | None, e: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        self.stop()
+
+    def stop(self) -> None:
+        if self._loop is not None and self._stop is not None and self._loop.is_running():
+            self._loop.call_soon_threadsafe(self._stop.set)
+        if self._thread is not None:
+            self._thread.join(10.0)
+
+    def call(self, fn: Callable[[], object]) -> None:
+        """Run a callable in the simulation's loop (fault injection in tests)."""
+        assert self._loop is not None
+        self._loop.call_soon_threadsafe(fn)
+
+    def _main(self) -> None:
+        async def run() -> None:
+            self._loop = asyncio.get_running_loop()
+            self._stop = asyncio.Event()
+            try:
+                await self.sim.start()
+            except BaseException as err:
+                self._error = err
+                self._ready.set()
+                return
+            self._ready.set()
+            try:
+                await self._stop.wait()
+            finally:
+                await self.sim.close()
+
+        asyncio.run(run())
