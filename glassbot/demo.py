@@ -97,7 +97,7 @@ async def demo(
     on_status: Callable[[dict[str, Any]], None] | None = None,
 ) -> DemoResult:
     goal_pose = world.goals[goal_name] if goal_name else next(iter(world.goals.values()))
-    out_dir.mkdir(parents=True, exist_ok=True)
+    await asyncio.to_thread(out_dir.mkdir, parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="glassbot-demo-") as tmp:
         run_dir = Path(tmp)
         sim = Simulation(world, rate=rate, seed=seed, mount=cfg.lidar.mount, base_pty=run_dir / "p3dx")

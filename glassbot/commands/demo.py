@@ -25,8 +25,8 @@ def register(sub: Any, common: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from glassbot.demo import demo, prepare
     from glassbot.commands.mission import progress_line
+    from glassbot.demo import demo, prepare
     from glassbot.sim.world import World, WorldError
 
     try:
