@@ -1,0 +1,196 @@
+"""The daemon against both emulators in env1, as on the robot: the laser over a real TCP socket (through
+a byte-level fault proxy), the base over a real pty, missions through the control socket."""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import AsyncIterator, Awaitable, Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import msgspec
+import pytest
+
+from glassbot.config import Config
+from glassbot.control_client import ControlClient, ControlError
+from glassbot.daemon import Daemon, warm_up
+from glassbot.demo import daemon_config, run_mission
+from glassbot.mapper.mapfile import load_layers, load_ros_map
+from glassbot.sim.runner import Endpoints, Simulation, SimulationThread
+from glassbot.sim.world import World
+from tests.fakes.poll import eventually
+from tests.fakes.tcp_proxy import TcpProxy
+
+pytestmark = pytest.mark.timeout(180)
+
+MISSION_TIMEOUT_S = 120.0
+
+
+@dataclass
+class Rig:
+    sim: Simulation
+    daemon: Daemon
+    proxy: TcpProxy
+    state_dir: Path
+
+    def goal(self, name: str = "destination") -> tuple[float, float]:
+        g = self.sim.world.goals[name]
+        return self.sim.world_to_odometry(g.x, g.y)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _compiled() -> None:
+    warm_up(Config())  # compile the kernels once, outside any event loop
+
+
+@contextlib.asynccontextmanager
+async def rig(tmp_path: Path, *, device_lost_timeout_s: float = 10.0) -> AsyncIterator[Rig]:
+    sim = Simulation(World.load("env1"), base_pty=tmp_path / "p3dx")
+    with SimulationThread(sim) as eps:
+        async with TcpProxy(eps.lidar_host, eps.lidar_port) as proxy:
+            via_proxy = Endpoints(proxy.host, proxy.port, eps.base_url)
+            cfg = daemon_config(Config(), via_proxy, tmp_path, MISSION_TIMEOUT_S)
+            cfg = msgspec.structs.replace(
+                cfg, safety=msgspec.structs.replace(cfg.safety, device_lost_timeout_s=device_lost_timeout_s)
+            )
+            daemon = Daemon(cfg, state_dir=tmp_path)
+            task = asyncio.create_task(daemon.run())
+            try:
+                yield Rig(sim, daemon, proxy, tmp_path)
+            finally:
+                daemon.stopping.set()
+                await asyncio.wait_for(task, 15)
+
+
+async def test_mission_past_the_glass_reaches_the_goal_without_collision(tmp_path: Path) -> None:
+    async with rig(tmp_path) as r:
+        status = await run_mission(r.daemon, r.goal(), MISSION_TIMEOUT_S + 30)
+        mission = status["mission"]
+        assert mission["state"] == "succeeded", mission
+        assert r.sim.collisions == 0
+        goal = r.sim.world.goals["destination"]
+        true = r.sim.robot.true_pose
+        assert abs(true.x - goal.x) < 0.35 and abs(true.y - goal.y) < 0.35
+        # The way round the glass is longer than the straight line through it.
+        assert r.sim.trail.length() > 1.5 * r.sim.world.start.distance_to(goal)
+    # The map was saved at the mission's end and at shutdown, and loads as a ROS map.
+    classes, grid = load_ros_map(tmp_path / "map.yaml")
+    assert classes.shape == grid.shape
+    _, layers = load_layers(tmp_path / "map.npz")
+    assert layers["sdc"].max() > 0
+
+
+async def test_a_goal_outside_the_room_fails_as_unreachable(tmp_path: Path) -> None:
+    async with rig(tmp_path) as r:
+        start = r.sim.world.start
+        outside = r.sim.world_to_odometry(start.x, start.y - 1.2)  # beyond the south wall
+        status = await run_mission(r.daemon, outside, MISSION_TIMEOUT_S + 30)
+        mission = status["mission"]
+        assert mission["state"] == "failed"
+        assert mission["reason"] == "unreachable", mission
+        assert r.sim.collisions == 0
+        assert r.sim.robot.cmd_v == 0.0
+
+
+async def test_a_goal_inside_a_wall_is_refused_with_the_reason(tmp_path: Path) -> None:
+    async with rig(tmp_path) as r:
+        follow = asyncio.create_task(run_mission(r.daemon, r.goal(), MISSION_TIMEOUT_S + 30))
+        await _drive_until_moving(r)
+        await asyncio.sleep(2.0)  # the south wall is mapped by now
+        wall = r.sim.world_to_odometry(r.sim.world.start.x, 0.0)
+        async with ControlClient(r.daemon.control.path) as client:
+            with pytest.raises(ControlError, match="goal_blocked"):
+                await client.call("mission.start", x=wall[0], y=wall[1])
+            status = await client.call("status")
+        assert status["mission"]["state"] == "failed"
+        assert status["mission"]["reason"] == "goal_blocked"
+        await asyncio.sleep(0.3)
+        assert r.sim.robot.cmd_v == 0.0  # the replaced mission does not drive on
+        follow.cancel()
+
+
+async def _drive_until_moving(r: Rig, min_v: float = 0.1) -> None:
+    await eventually(lambda: r.sim.robot.v >= min_v, "the robot drives", within=60.0)
+
+
+async def test_pulling_the_laser_stops_the_robot_then_the_mission_recovers(tmp_path: Path) -> None:
+    async with rig(tmp_path) as r:
+        follow = asyncio.create_task(run_mission(r.daemon, r.goal(), MISSION_TIMEOUT_S + 30))
+        await _drive_until_moving(r)
+        pulled = time.monotonic()
+        plug_back = asyncio.create_task(r.proxy.reboot(2.0))  # the cable is out for 2 s
+        await eventually(lambda: r.sim.robot.cmd_v == 0.0, "zero commanded", within=0.5, every=0.005)
+        assert time.monotonic() - pulled < 0.5
+        await plug_back
+        status = await follow
+        assert status["mission"]["state"] == "succeeded", status["mission"]
+        assert r.sim.collisions == 0
+        assert r.daemon.lidar.connects >= 2
+
+
+async def test_a_laser_that_stays_away_fails_the_mission_clearly(tmp_path: Path) -> None:
+    async with rig(tmp_path, device_lost_timeout_s=1.5) as r:
+        follow = asyncio.create_task(run_mission(r.daemon, r.goal(), MISSION_TIMEOUT_S + 30))
+        await _drive_until_moving(r)
+        down = asyncio.create_task(r.proxy.reboot(30.0))
+        status = await follow
+        down.cancel()
+        mission = status["mission"]
+        assert mission["state"] == "failed"
+        assert mission["reason"] == "device_lost"
+        assert "lidar" in mission["detail"]
+        assert r.sim.robot.cmd_v == 0.0
+
+
+async def _devices_up(sock: Path) -> bool:
+    with contextlib.suppress(ControlError):
+        async with ControlClient(sock) as client:
+            status = await client.call("status")
+            return bool(status["lidar"]["connected"] and status["base"]["connected"])
+    return False
+
+
+async def eventually_async(condition: Callable[[], Awaitable[bool]], what: str, within: float) -> None:
+    async with asyncio.timeout(within):
+        while not await condition():  # noqa: ASYNC110 (polling another process)
+            await asyncio.sleep(0.2)
+
+
+async def test_sigterm_during_a_mission_stops_the_robot_and_saves_the_map(tmp_path: Path) -> None:
+    sim = Simulation(World.load("env1"), base_pty=tmp_path / "p3dx")
+    with SimulationThread(sim) as eps:
+        cfg = daemon_config(Config(), eps, tmp_path, MISSION_TIMEOUT_S)
+        config_file = tmp_path / "glassbot.yaml"
+        config_file.write_text(msgspec.yaml.encode(cfg).decode())
+        proc = subprocess.Popen(  # noqa: ASYNC220 (started once; its output is read in a thread)
+            [sys.executable, "-m", "glassbot", "daemon", "--config", str(config_file), "--log-json"],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            env={**os.environ},
+        )
+        try:
+            sock = Path(cfg.daemon.socket_path or "")
+            await eventually_async(lambda: _devices_up(sock), "the daemon is up with both devices", within=90)
+            g = sim.world.goals["destination"]
+            x, y = sim.world_to_odometry(g.x, g.y)
+            async with ControlClient(sock) as client:
+                await client.call("mission.start", x=x, y=y)
+            await eventually(lambda: sim.robot.v >= 0.1, "the robot drives", within=60.0)
+            proc.send_signal(signal.SIGTERM)
+            out, _ = await asyncio.to_thread(proc.communicate, timeout=20)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+        log = out.decode()
+        assert proc.returncode == 0, log[-3000:]
+        assert sim.robot.cmd_v == 0.0 and sim.robot.cmd_omega == 0.0
+        assert not sim.base.firmware.motors_enabled  # close() sent ENABLE 0
+        assert "stopping: commanding zero velocity" in log
+        classes, grid = load_ros_map(tmp_path / "map.yaml")
+        assert classes.shape == grid.shape
