@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 import msgspec
+import numpy as np
 
 from glassbot import log
 from glassbot.config import Config
@@ -42,6 +43,7 @@ class DemoResult:
     replans: int
     collisions: int
     map_files: list[str]
+    picture: str | None
 
     def summary(self) -> dict[str, Any]:
         return msgspec.to_builtins(self)  # type: ignore[no-any-return]
@@ -115,6 +117,7 @@ async def demo(
                     await asyncio.wait_for(runner, 15.0)
             duration = time.monotonic() - started
             mission = status["mission"]
+            picture = await asyncio.to_thread(draw, out_dir / "demo.png", sim, daemon, mission)
             return DemoResult(
                 result=mission["state"],
                 reason=mission.get("reason"),
@@ -126,7 +129,37 @@ async def demo(
                 replans=int(mission["replans"]),
                 collisions=sim.collisions,
                 map_files=[str(out_dir / f"map.{ext}") for ext in ("yaml", "pgm", "npz")],
+                picture=None if picture is None else str(picture),
             )
+
+
+def draw(path: Path, sim: Simulation, daemon: Daemon, mission: dict[str, Any]) -> Path | None:
+    """The world, the path driven and the map the daemon built, in one picture (None without matplotlib)."""
+    from glassbot.sim.drives import Trajectory  # noqa: PLC0415
+    from glassbot.sim.render import RenderError, map_cells, render  # noqa: PLC0415
+
+    poses = sim.trail.poses or [sim.world.start]
+    trail = Trajectory(
+        np.arange(len(poses), dtype=np.float64),
+        np.array([p.x for p in poses]),
+        np.array([p.y for p in poses]),
+        np.array([p.theta for p in poses]),
+    )
+    title = (
+        f"{sim.world.name}: {mission['state']} in {mission['elapsed_s']:.0f} s, "
+        f"{sim.trail.length():.1f} m, {mission['replans']} replans, {sim.collisions} collisions"
+    )
+    try:
+        return render(
+            path,
+            sim.world,
+            trajectory=trail,
+            cells=map_cells(daemon.classes, daemon.grid, sim.world.start),
+            title=title,
+        )
+    except RenderError as err:
+        _log.warning("no picture", error=str(err))
+        return None
 
 
 def prepare(cfg: Config) -> None:

@@ -74,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
         f"{result.result}{': ' + str(result.reason) if result.reason else ''} in {result.duration_s:.1f} s; "
         f"driven {result.path_length_m:.2f} m, {result.replans} replans, {result.collisions} collisions"
     )
-    for f in result.map_files:
+    for f in [*result.map_files, *([result.picture] if result.picture else [])]:
         print(f"  {f}")
     if args.json:
         print(json.dumps(s))

@@ -10,15 +10,19 @@ from __future__ import annotations
 
 import math
 import os
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from glassbot.fileio import atomic_writer
+from glassbot.mapper.grid import CellClass, GridSpec
 from glassbot.sim.drives import Trajectory
 from glassbot.sim.laser import ScanResult
 from glassbot.sim.world import World
+from glassbot.types import Pose2D
 
 OPAQUE_COLOUR = "#303030"
 GLASS_COLOUR = "#00a6d6"
@@ -28,6 +32,21 @@ REAL_POINT_COLOUR = "#2ca02c"
 PHANTOM_COLOUR = "#d62728"
 # 3σ of the 12 mm range noise plus the ±30 mm bias, rounded up.
 SURFACE_TOLERANCE_M = 0.08
+
+
+MAP_OBSTACLE_COLOUR = "#7b3294"
+MAP_CANDIDATE_COLOUR = "#fdb863"
+
+
+@dataclass(frozen=True, slots=True)
+class MapCells:
+    """A map's cells to draw over the world, in world coordinates: centres, side, and which class."""
+
+    x: npt.NDArray[np.float64]
+    y: npt.NDArray[np.float64]
+    obstacle: npt.NDArray[np.bool_]  # True: OBSTACLE, False: CANDIDATE
+    side: float
+    theta: float = 0.0  # the map frame's heading in the world (the cells' rotation)
 
 
 class RenderError(RuntimeError):
@@ -50,11 +69,12 @@ def render(
     *,
     trajectory: Trajectory | None = None,
     scan: ScanResult | None = None,
+    cells: MapCells | None = None,
     title: str | None = None,
     surface_tolerance_m: float = SURFACE_TOLERANCE_M,
     dpi: int = 120,
 ) -> Path:
-    """Draw the world (and optionally a path and one scan) to a PNG at `path`; returns the path."""
+    """Draw the world (and optionally a path, one scan and a map's cells) to a PNG at `path`."""
     figure_cls = _figure_class()
     x0, y0, x1, y1 = world.bounds()
     w, h = max(x1 - x0, 1.0), max(y1 - y0, 1.0)
@@ -80,6 +100,9 @@ def render(
         ax.plot([], [], color=OPAQUE_COLOUR, linewidth=1.5, label="opaque")
     if s.glass.any():
         ax.plot([], [], color=GLASS_COLOUR, linewidth=3.0, label="glass")
+
+    if cells is not None:
+        _draw_cells(ax, cells)
 
     if trajectory is not None and len(trajectory):
         ax.plot(trajectory.x, trajectory.y, color=PATH_COLOUR, linewidth=1.5, zorder=4, label="robot path")
@@ -140,3 +163,46 @@ def _arrow(ax: Any, x: float, y: float, theta: float, colour: str, *, length: fl
         arrowprops={"arrowstyle": "->", "color": colour, "linewidth": 1.5},
         zorder=6,
     )
+
+
+def map_cells(classes: npt.NDArray[np.int8], grid: GridSpec, frame: Pose2D) -> MapCells:
+    """The OBSTACLE and CANDIDATE cells of a map whose frame sits at `frame` in the world."""
+    rows, cols = np.nonzero((classes == CellClass.OBSTACLE) | (classes == CellClass.CANDIDATE))
+    mx = grid.origin_x + (cols + 0.5) * grid.resolution
+    my = grid.origin_y + (rows + 0.5) * grid.resolution
+    c, s = math.cos(frame.theta), math.sin(frame.theta)
+    return MapCells(
+        frame.x + c * mx - s * my,
+        frame.y + s * mx + c * my,
+        classes[rows, cols] == CellClass.OBSTACLE,
+        grid.resolution,
+        frame.theta,
+    )
+
+
+def _draw_cells(ax: Any, cells: MapCells) -> None:
+    from matplotlib.patches import Rectangle  # noqa: PLC0415 (optional dependency)
+
+    half = cells.side / 2.0
+    c, s = math.cos(cells.theta), math.sin(cells.theta)
+    for kind, colour, label in (
+        (True, MAP_OBSTACLE_COLOUR, "mapped obstacle"),
+        (False, MAP_CANDIDATE_COLOUR, "mapped candidate"),
+    ):
+        sel = cells.obstacle == kind
+        for x, y in zip(cells.x[sel], cells.y[sel], strict=True):
+            # The lower-left corner of a cell rotated with the map frame.
+            ax.add_patch(
+                Rectangle(
+                    (x - c * half + s * half, y - s * half - c * half),
+                    cells.side,
+                    cells.side,
+                    angle=math.degrees(cells.theta),
+                    color=colour,
+                    alpha=0.55,
+                    linewidth=0,
+                    zorder=1,
+                )
+            )
+        if sel.any():
+            ax.plot([], [], "s", color=colour, alpha=0.55, label=f"{label} ({int(sel.sum())})")
