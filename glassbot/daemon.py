@@ -15,6 +15,7 @@ import math
 import os
 import signal
 import time
+from collections import deque
 from pathlib import Path
 from typing import Any
 
@@ -75,7 +76,8 @@ class Daemon:
         self.notifier = Notifier()
         self.stopping = asyncio.Event()
         self.scans = 0
-        self.collisions_reported = 0
+        # Seconds from a scan's arrival to the command it led to (the last 1000 scans).
+        self.latencies: deque[float] = deque(maxlen=1000)
         self._scan: LaserScan | None = None
         self._scan_arrival: float | None = None
         self._scan_period = 1.0 / cfg.lidar.scan_frequency_hz
@@ -86,6 +88,7 @@ class Daemon:
         self._last_replan = -math.inf
         self._last_tick: float | None = None
         self.last_command = (0.0, 0.0)
+        self._commanded_at = 0.0
         self.lidar: DeviceLink[Lms100, LaserScan] = DeviceLink(
             "lidar",
             lambda: Lms100.from_config(cfg.lidar),
@@ -154,8 +157,11 @@ class Daemon:
                 await self._hold(safety.Hold.STALE_SCAN if self._scan else safety.Hold.NO_SCAN)
                 continue
             self._scan_ready.clear()
-            assert self._scan is not None
+            assert self._scan is not None and self._scan_arrival is not None
+            arrival = self._scan_arrival
             await self.step(self._scan)
+            # Until the command was handed to the base (its VEL/RVEL pacing is the manual's, not ours).
+            self.latencies.append(self._commanded_at - arrival)
 
     async def step(self, scan: LaserScan) -> None:
         """One scan through the pipeline: pose → map → plan → safety → command."""
@@ -284,6 +290,7 @@ class Daemon:
     async def _command(self, v: float, omega: float, hold: safety.Hold | None) -> None:
         self.hold = hold
         self.last_command = (v, omega)
+        self._commanded_at = time.monotonic()
         base = self.base.device
         if base is None:
             return  # nothing to command: the driver's command timeout and the robot's watchdog stop it
@@ -392,6 +399,7 @@ class Daemon:
             "pose": None if pose is None else {"x": pose.x, "y": pose.y, "theta": pose.theta},
             "command": {"v": self.last_command[0], "omega": self.last_command[1]},
             "scans": self.scans,
+            "latency_ms": _percentiles(self.latencies),
             "lidar": self.lidar.status(),
             "base": self.base.status(),
         }
@@ -431,3 +439,15 @@ class Daemon:
             _log.error("could not save the map", error=str(err), dir=str(self.state_dir))
             return
         _log.info("map saved", files=[str(p) for p in written])
+
+
+def _percentiles(samples: deque[float]) -> dict[str, float] | None:
+    """p50/p99/max in milliseconds of the scan-to-command latencies."""
+    if not samples:
+        return None
+    a = np.fromiter(samples, dtype=np.float64) * 1000.0
+    return {
+        "p50": round(float(np.percentile(a, 50)), 3),
+        "p99": round(float(np.percentile(a, 99)), 3),
+        "max": round(float(a.max()), 3),
+    }
