@@ -11,10 +11,10 @@ from __future__ import annotations
 import argparse
 import asyncio
 import re
-import subprocess
 import sys
 import tempfile
 import time
+from asyncio.subprocess import PIPE
 from pathlib import Path
 
 import numpy as np
@@ -31,27 +31,11 @@ LISTEN = re.compile(r"lidar at (?P<host>[\d.]+):(?P<port>\d+), base at (?P<base>
 
 async def bench(world_name: str, goal_name: str) -> None:
     world = World.load(world_name)
-    sim = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "glassbot",
-            "sim",
-            "--world",
-            world_name,
-            "--lidar-port",
-            "0",
-            "--base-port",
-            "0",
-            "--log-level",
-            "warning",
-        ],
-        stdout=subprocess.PIPE,
-        text=True,
-    )
+    argv = ["-m", "glassbot", "sim", "--world", world_name, "--lidar-port", "0", "--base-port", "0"]
+    sim = await asyncio.create_subprocess_exec(sys.executable, *argv, "--log-level", "warning", stdout=PIPE)
     try:
         assert sim.stdout is not None
-        line = await asyncio.to_thread(sim.stdout.readline)
+        line = (await sim.stdout.readline()).decode()
         m = LISTEN.search(line)
         if m is None:
             raise SystemExit(f"unexpected output from glassbot sim: {line!r}")
@@ -75,14 +59,13 @@ async def bench(world_name: str, goal_name: str) -> None:
             await runner
     finally:
         sim.terminate()
-        sim.wait(10)
+        await sim.wait()
     mission = status["mission"]
     print(f"mission: {mission['state']} in {mission['elapsed_s']:.1f} s, {mission['replans']} replans")
     print(f"scans processed: {scans} in {wall:.1f} s ({scans / wall:.1f} Hz)")
+    p50, p90, p99 = np.percentile(lat, [50, 90, 99])
     print(
-        "scan-to-command latency (ms): "
-        f"p50 {np.percentile(lat, 50):.3f}  p90 {np.percentile(lat, 90):.3f}  p99 {np.percentile(lat, 99):.3f}  "
-        f"max {lat.max():.3f}   (target p99 <= 5)"
+        f"scan-to-command latency (ms): p50 {p50:.3f}  p90 {p90:.3f}  p99 {p99:.3f}  max {lat.max():.3f}  (target p99 <= 5)"
     )
     print(
         f"daemon CPU: {cpu:.2f} s of {wall:.1f} s = {100 * cpu / wall:.1f} % of one core   (target <= 15 %)"
