@@ -65,7 +65,8 @@ async def bench(world_name: str, goal_name: str) -> None:
     print(f"scans processed: {scans} in {wall:.1f} s ({scans / wall:.1f} Hz)")
     p50, p90, p99 = np.percentile(lat, [50, 90, 99])
     print(
-        f"scan-to-command latency (ms): p50 {p50:.3f}  p90 {p90:.3f}  p99 {p99:.3f}  max {lat.max():.3f}  (target p99 <= 5)"
+        f"scan-to-command latency (ms): p50 {p50:.3f}  p90 {p90:.3f}  p99 {p99:.3f}  max {lat.max():.3f}"
+        "  (target p99 <= 5)"
     )
     print(
         f"daemon CPU: {cpu:.2f} s of {wall:.1f} s = {100 * cpu / wall:.1f} % of one core   (target <= 15 %)"
