@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/glassbot config check
+	$(BIN)/glassbot demo --out out/demo
 
 test: lint typecheck pytest
 
