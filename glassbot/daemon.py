@@ -1,0 +1,453 @@
+"""The mission loop: one asyncio loop of scan → WDC/SDC update → replan → waypoint follow.
+
+For each scan: the pose at scan time (odometry interpolated to the scan's stamp, plus the lidar
+mount), the mapper update, a replan when the map blocks the path or the robot left it, then the
+safety checks and the follower's command to the base. Device links, the control socket, sd_notify,
+safety and the follower live in their own modules beside this one; this file ties them together.
+
+Frames: the map frame is the odometry frame at connection (the robot starts at (0, 0, 0)).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import math
+import os
+import signal
+import time
+from collections import deque
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from glassbot import control, log, mapper, planner, safety
+from glassbot.backoff import Backoff
+from glassbot.config import Config
+from glassbot.drivers.aria_p3dx import P3dx
+from glassbot.drivers.sick_lms100 import Lms100
+from glassbot.follower import Follower
+from glassbot.links import DeviceLink
+from glassbot.mapper.mapfile import save_layers, save_ros_map
+from glassbot.mission import FailReason, Mission, MissionState
+from glassbot.pose_buffer import PoseBuffer
+from glassbot.sdnotify import Notifier
+from glassbot.types import LaserScan, Odometry, Pose2D
+
+_log = log.get_logger(__name__)
+
+SIP_PERIOD_S = 0.1  # the P3-DX sends a SIP every 100 ms
+OFF_PATH_M = 0.5  # replan when the robot is this far from its grid path
+REPLAN_MIN_INTERVAL_S = 0.5  # a map that changes every scan must not starve the follower
+STATUS_INTERVAL_S = 0.25
+
+
+def warm_up(cfg: Config) -> None:
+    """Compile the numba kernels before the loop runs, so the first scan is not late by seconds."""
+    grid = mapper.GridSpec.around(0.0, 0.0, 6.0, 6.0, cfg.mapper.resolution_m)
+    m = mapper.TransparentMapper(grid, cfg.mapper)
+    n = 1081
+    ranges = np.full(n, 2.0, dtype=np.float32)
+    scan = LaserScan(ranges, -0.75 * math.pi, math.radians(0.25), 0.0)
+    m.update(scan, Pose2D(), False)
+    m.update(scan, Pose2D(0.05, 0.0, 0.0), True)
+    planner.plan(m.classify(), (0.0, 0.0), (0.5, 0.5), grid=grid, config=cfg.planner)
+
+
+class Daemon:
+    def __init__(self, cfg: Config, socket_path: Path | None = None, state_dir: Path | None = None) -> None:
+        self.cfg = cfg
+        mc, dc, sc = cfg.mapper, cfg.daemon, cfg.safety
+        self.grid = mapper.GridSpec.around(0.0, 0.0, mc.width_m, mc.height_m, mc.resolution_m)
+        self.mapper = mapper.TransparentMapper(self.grid, mc)
+        self.classes = self.mapper.classify()
+        self.motion = mapper.MotionGate(
+            dc.motion_threshold_m, dc.motion_threshold_rad, mc.moved_counts_rotation
+        )
+        self.follower = Follower(cfg.follower)
+        self.poses = PoseBuffer()
+        self.mission: Mission | None = None
+        self.plan: planner.Plan | None = None
+        self._path_xy: tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]] = (np.zeros(0), np.zeros(0))
+        self.hold: safety.Hold | None = safety.Hold.NO_SCAN
+        state = state_dir or (Path(dc.state_dir) if dc.state_dir else None)
+        self.state_dir = state or Path(os.environ.get("STATE_DIRECTORY", "/var/lib/glassbot").split(":")[0])
+        self.notifier = Notifier()
+        self.stopping = asyncio.Event()
+        self.scans = 0
+        # Seconds from a scan's arrival to the command it led to (the last 1000 scans).
+        self.latencies: deque[float] = deque(maxlen=1000)
+        self._scan: LaserScan | None = None
+        self._scan_arrival: float | None = None
+        self._scan_period = 1.0 / cfg.lidar.scan_frequency_hz
+        self._scan_ready = asyncio.Event()
+        self._odometry: Odometry | None = None
+        self._odometry_arrival: float | None = None
+        self._last_odo_pose: Pose2D | None = None
+        self._last_replan = -math.inf
+        self._last_tick: float | None = None
+        self.last_command = (0.0, 0.0)
+        self._commanded_at = 0.0
+        self.lidar: DeviceLink[Lms100, LaserScan] = DeviceLink(
+            "lidar",
+            lambda: Lms100.from_config(cfg.lidar),
+            lambda dev: dev.scans(),
+            self._on_scan,
+            Backoff(sc.reconnect_initial_s, sc.reconnect_max_s),
+        )
+        self.base: DeviceLink[P3dx, Odometry] = DeviceLink(
+            "base",
+            lambda: P3dx.from_config(cfg.base),
+            lambda dev: dev.odometry(),
+            self._on_odometry,
+            Backoff(sc.reconnect_initial_s, sc.reconnect_max_s),
+        )
+        path = socket_path or (Path(dc.socket_path) if dc.socket_path else control.default_socket_path())
+        self.control = control.ControlServer(
+            path,
+            {
+                "status": self._rpc_status,
+                "mission.start": self._rpc_start,
+                "mission.abort": self._rpc_abort,
+                "map.save": self._rpc_map_save,
+            },
+        )
+
+    # ---- the loop ---------------------------------------------------------------------------------
+
+    async def run(self) -> None:
+        """Until SIGTERM/SIGINT (or `stopping` is set): then zero velocity, the map saved, devices closed."""
+        loop = asyncio.get_running_loop()
+        for sig in (signal.SIGTERM, signal.SIGINT):
+            loop.add_signal_handler(sig, self.stopping.set)
+        try:
+            await self.control.start()
+            async with asyncio.TaskGroup() as tg:
+                tasks = [
+                    tg.create_task(self.lidar.run()),
+                    tg.create_task(self.base.run()),
+                    tg.create_task(self._announce()),
+                    tg.create_task(self._publish_status()),
+                    tg.create_task(self._mission_loop()),
+                ]
+                await self.stopping.wait()
+                _log.info("stopping: commanding zero velocity")
+                tasks.pop().cancel()  # the mission loop first: nothing may command motion after this
+                await self._command(0.0, 0.0, hold=None)
+                if self.mission is not None and self.mission.state.active:
+                    self.mission.finish(MissionState.ABORTED, "shutdown", "the daemon was stopped")
+                for t in tasks:
+                    t.cancel()  # the base link's exit sends stop, ENABLE 0 and CLOSE (P3dx.close())
+        finally:
+            for sig in (signal.SIGTERM, signal.SIGINT):
+                loop.remove_signal_handler(sig)
+            self.notifier.stopping()
+            self._save_map_quietly()
+            await self.control.close()
+            self.notifier.close()
+            _log.info("stopped")
+
+    async def _mission_loop(self) -> None:
+        while True:
+            try:
+                async with asyncio.timeout(self.cfg.safety.stale_scan_periods * self._scan_period):
+                    await self._scan_ready.wait()
+            except TimeoutError:
+                await self._hold(safety.Hold.STALE_SCAN if self._scan else safety.Hold.NO_SCAN)
+                continue
+            self._scan_ready.clear()
+            assert self._scan is not None and self._scan_arrival is not None
+            arrival = self._scan_arrival
+            await self.step(self._scan)
+            # Until the command was handed to the base (its VEL/RVEL pacing is the manual's, not ours).
+            self.latencies.append(self._commanded_at - arrival)
+
+    async def step(self, scan: LaserScan) -> None:
+        """One scan through the pipeline: pose → map → plan → safety → command."""
+        self.scans += 1
+        now = time.monotonic()
+        dt = min(0.2, now - self._last_tick) if self._last_tick is not None else self._scan_period
+        self._last_tick = now
+        # 1. Pose at scan time, and the sensor's pose through the lidar mount (Eq. 1).
+        robot = self.poses.pose_at(scan.stamp)
+        if robot is None:
+            await self._hold(
+                safety.Hold.NO_ODOMETRY if self._odometry is None else safety.Hold.STALE_ODOMETRY
+            )
+            return
+        sensor = mapper.sensor_pose(robot, self.cfg.lidar.mount)
+        # 2. WDC/SDC update (Algorithms 1-2), then the cell classes the planner and safety read.
+        self.mapper.update(scan, sensor, self.motion(robot))
+        self.mapper.classify(out=self.classes)
+
+        mission = self.mission
+        if mission is None or not mission.state.active:
+            await self._command(0.0, 0.0, hold=None)
+            return
+        latest = self.poses.latest()
+        pose = latest[1] if latest else robot
+        if mission.elapsed(now) > self.cfg.daemon.mission_timeout_s:
+            await self._end(MissionState.FAILED, FailReason.TIMEOUT, "the mission took too long")
+            return
+        # 3. Replan when the map blocks the path ahead or the robot left it.
+        if self._needs_replan(pose) and not self._replan(pose):
+            await self._end(MissionState.FAILED, mission.reason, mission.detail)
+            return
+        # 4. Safety first, then the follower.
+        hold = self._stale(now)
+        if hold is None and self._odometry is not None:
+            hold = safety.base_fault(self._odometry)
+            if hold is not None:
+                await self._end(
+                    MissionState.FAILED, FailReason(hold.value), f"the base reports a {hold.value}"
+                )
+                return
+        cmd = self.follower.command(pose, dt)
+        mission.distance_left_m = self.follower.distance_left(pose)
+        if cmd.arrived:
+            await self._end(MissionState.SUCCEEDED)
+            return
+        if hold is None and cmd.v > 0:
+            ahead = self._obstacle_ahead(scan, pose, cmd.v)
+            if ahead is not None:
+                # Turning in place moves no part of the footprint forward: keep the follower's turn.
+                self.follower.reset_motion()
+                self._last_replan = -math.inf  # look for a way around on the next scan
+                if ahead != self.hold:
+                    _log.warning("obstacle ahead: not driving forward", reason=str(ahead))
+                await self._command(0.0, cmd.omega, hold=ahead)
+                return
+        if hold is not None:
+            self.follower.reset_motion()
+            self._last_replan = -math.inf  # look for a way around on the next scan
+            await self._hold(hold)
+            return
+        await self._command(cmd.v, cmd.omega, hold=None)
+
+    # ---- pieces of a step ---------------------------------------------------------------------------
+
+    def _needs_replan(self, pose: Pose2D) -> bool:
+        if self.plan is None:
+            return True
+        if time.monotonic() - self._last_replan < REPLAN_MIN_INTERVAL_S:
+            return False
+        progress, off_path = self._progress(pose)
+        return off_path > OFF_PATH_M or self.plan.blocked_by(self.classes, begin=progress)
+
+    def _progress(self, pose: Pose2D) -> tuple[int, float]:
+        """The index of the path cell nearest the robot, and how far the robot is from it (m)."""
+        xs, ys = self._path_xy
+        d2 = (xs - pose.x) ** 2 + (ys - pose.y) ** 2
+        i = int(np.argmin(d2))
+        return i, math.sqrt(float(d2[i]))
+
+    def _replan(self, pose: Pose2D) -> bool:
+        """Plan from `pose`; on failure the mission is marked failed (with the planner's reason)."""
+        mission = self.mission
+        assert mission is not None
+        self._last_replan = time.monotonic()
+        mission.state = MissionState.PLANNING
+        try:
+            new = planner.plan(
+                self.classes, (pose.x, pose.y), mission.goal, grid=self.grid, config=self.cfg.planner
+            )
+        except planner.PlanError as err:
+            reason = {
+                planner.Unreachable: FailReason.UNREACHABLE,
+                planner.GoalBlocked: FailReason.GOAL_BLOCKED,
+                planner.StartBlocked: FailReason.START_BLOCKED,
+            }.get(type(err), FailReason.OUTSIDE_MAP)
+            mission.reason, mission.detail = str(reason), str(err)
+            return False
+        if self.plan is not None:
+            mission.replans += 1
+        self.plan = new
+        g = self.grid
+        self._path_xy = (
+            g.origin_x + (new.path[:, 1].astype(np.float64) + 0.5) * g.resolution,
+            g.origin_y + (new.path[:, 0].astype(np.float64) + 0.5) * g.resolution,
+        )
+        self.follower.set_path(list(new.waypoints))
+        mission.state = MissionState.DRIVING
+        _log.info(
+            "planned", waypoints=len(new.waypoints), length_m=round(new.length_m, 2), replans=mission.replans
+        )
+        return True
+
+    def _stale(self, now: float) -> safety.Hold | None:
+        fresh = safety.Freshness(self._scan_arrival, self._scan_period, self._odometry_arrival, SIP_PERIOD_S)
+        return safety.stale(self.cfg.safety, now, fresh)
+
+    def _obstacle_ahead(self, scan: LaserScan, pose: Pose2D, v: float) -> safety.Hold | None:
+        sc = self.cfg.safety
+        if safety.beam_ahead(sc, scan, self.cfg.lidar.mount, v):
+            return safety.Hold.OBSTACLE_AHEAD
+        if safety.mapped_obstacle_ahead(sc, self.classes, self.grid, pose, v):
+            return safety.Hold.MAPPED_OBSTACLE_AHEAD
+        return None
+
+    async def _command(self, v: float, omega: float, hold: safety.Hold | None) -> None:
+        self.hold = hold
+        self.last_command = (v, omega)
+        self._commanded_at = time.monotonic()
+        base = self.base.device
+        if base is None:
+            return  # nothing to command: the driver's command timeout and the robot's watchdog stop it
+        try:
+            await base.set_velocity(v, omega)
+        except Exception as err:  # the base link notices the failure and reconnects
+            _log.warning("velocity command failed", error=f"{type(err).__name__}: {err}")
+
+    async def _hold(self, hold: safety.Hold) -> None:
+        """Zero velocity for a reason; a mission whose device stays lost too long fails."""
+        if hold != self.hold:
+            _log.warning("holding the robot still", reason=str(hold))
+        await self._command(0.0, 0.0, hold=hold)
+        mission = self.mission
+        if mission is None or not mission.state.active:
+            return
+        limit = self.cfg.safety.device_lost_timeout_s
+        for link in (self.lidar, self.base):
+            if link.down_since is not None and time.monotonic() - link.down_since > limit:
+                detail = f"the {link.name} has been unreachable for over {limit:g} s ({link.last_error})"
+                await self._end(MissionState.FAILED, FailReason.DEVICE_LOST, detail)
+                return
+
+    async def _end(self, state: MissionState, reason: str | None = None, detail: str | None = None) -> None:
+        await self._command(0.0, 0.0, hold=None)
+        mission = self.mission
+        if mission is None or not mission.state.active:
+            return
+        mission.finish(state, None if reason is None else str(reason), detail)
+        self.plan = None
+        with log.bind(mission=mission.id):
+            if state == MissionState.SUCCEEDED:
+                _log.info("mission ended", **mission.summary())
+            else:
+                _log.error("mission ended", **mission.summary())
+        self.control.publish("status", self.status())
+        self._save_map_quietly()
+
+    # ---- device callbacks -----------------------------------------------------------------------------
+
+    def _on_scan(self, scan: LaserScan) -> None:
+        arrival = time.monotonic()
+        if self._scan_arrival is not None:
+            # The period as the host sees it (a simulator may run faster than real time).
+            self._scan_period = 0.9 * self._scan_period + 0.1 * min(
+                1.0, max(0.005, arrival - self._scan_arrival)
+            )
+        self._scan = scan
+        self._scan_arrival = arrival
+        self._scan_ready.set()
+
+    def _on_odometry(self, odo: Odometry) -> None:
+        self._odometry = odo
+        self._odometry_arrival = time.monotonic()
+        self.poses.add(odo.stamp, odo.pose)
+        if self.mission is not None and self.mission.state.active and self._last_odo_pose is not None:
+            self.mission.driven_m += odo.pose.distance_to(self._last_odo_pose)
+        self._last_odo_pose = odo.pose
+
+    # ---- control socket -----------------------------------------------------------------------------
+
+    async def _rpc_status(self, params: dict[str, Any]) -> dict[str, Any]:
+        return self.status()
+
+    async def _rpc_start(self, params: dict[str, Any]) -> dict[str, Any]:
+        goal = control.params_xy(params)
+        if self.mission is not None and self.mission.state.active:
+            self.mission.finish(MissionState.ABORTED, "replaced", "a new mission was started")
+        mission = self.mission = Mission(goal=goal)
+        self.plan = None
+        latest = self.poses.latest()
+        # Plan at once when we know where we are, so a goal inside a wall is refused in the reply.
+        if latest is not None and not self._replan(latest[1]):
+            mission.finish(MissionState.FAILED, mission.reason, mission.detail)
+            raise control.RequestError(control.REFUSED, f"{mission.reason}: {mission.detail}")
+        with log.bind(mission=mission.id):
+            _log.info("mission started", goal=list(goal))
+        return mission.summary()
+
+    async def _rpc_abort(self, params: dict[str, Any]) -> dict[str, Any]:
+        mission = self.mission
+        if mission is None or not mission.state.active:
+            raise control.RequestError(control.REFUSED, "no mission is running")
+        await self._end(MissionState.ABORTED, None, "aborted by request")
+        return mission.summary()
+
+    async def _rpc_map_save(self, params: dict[str, Any]) -> dict[str, Any]:
+        path = params.get("path")
+        if not isinstance(path, str) or not path:
+            raise control.RequestError(
+                control.INVALID_PARAMS, "map.save needs {'path': 'file stem or .yaml'}"
+            )
+        try:
+            written = self.save_map(Path(path))
+        except OSError as err:
+            raise control.RequestError(control.REFUSED, f"cannot write the map: {err}") from None
+        return {"written": [str(p) for p in written]}
+
+    def status(self) -> dict[str, Any]:
+        latest = self.poses.latest()
+        pose = latest[1] if latest else None
+        return {
+            "state": str(self.mission.state) if self.mission else str(MissionState.IDLE),
+            "mission": self.mission.summary() if self.mission else None,
+            "hold": None if self.hold is None else str(self.hold),
+            "pose": None if pose is None else {"x": pose.x, "y": pose.y, "theta": pose.theta},
+            "command": {"v": self.last_command[0], "omega": self.last_command[1]},
+            "scans": self.scans,
+            "latency_ms": _percentiles(self.latencies),
+            "lidar": self.lidar.status(),
+            "base": self.base.status(),
+        }
+
+    async def _publish_status(self) -> None:
+        while True:
+            self.control.publish("status", self.status())
+            await asyncio.sleep(STATUS_INTERVAL_S)
+
+    async def _announce(self) -> None:
+        """READY=1 once both devices are up; WATCHDOG=1 only while their data is fresh."""
+        await self.lidar.up.wait()
+        await self.base.up.wait()
+        self.notifier.ready("lidar and base connected; control socket listening")
+        _log.info("ready", socket=str(self.control.path))
+        interval = Notifier.watchdog_interval()
+        while interval is not None:
+            if self._stale(time.monotonic()) is None:
+                self.notifier.watchdog()
+            await asyncio.sleep(interval)
+
+    # ---- the map ------------------------------------------------------------------------------------
+
+    def save_map(self, path: Path) -> list[Path]:
+        """`path`.yaml + .pgm (ROS map_server) and `path`.npz (the counters), each written atomically."""
+        stem = path.with_suffix("") if path.suffix in (".yaml", ".pgm", ".npz") else path
+        yaml_path = stem.with_name(stem.name + ".yaml")
+        pgm = save_ros_map(yaml_path, self.classes, self.grid, self.cfg.planner.candidates_blocked)
+        npz = stem.with_name(stem.name + ".npz")
+        save_layers(npz, self.grid, self.mapper.layers())
+        return [yaml_path, pgm, npz]
+
+    def _save_map_quietly(self) -> None:
+        try:
+            written = self.save_map(self.state_dir / "map")
+        except OSError as err:
+            _log.error("could not save the map", error=str(err), dir=str(self.state_dir))
+            return
+        _log.info("map saved", files=[str(p) for p in written])
+
+
+def _percentiles(samples: deque[float]) -> dict[str, float] | None:
+    """p50/p99/max in milliseconds of the scan-to-command latencies."""
+    if not samples:
+        return None
+    a = np.fromiter(samples, dtype=np.float64) * 1000.0
+    return {
+        "p50": round(float(np.percentile(a, 50)), 3),
+        "p99": round(float(np.percentile(a, 99)), 3),
+        "max": round(float(a.max()), 3),
+    }
