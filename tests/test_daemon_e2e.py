@@ -7,6 +7,7 @@ import asyncio
 import contextlib
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -168,11 +169,15 @@ async def test_sigterm_during_a_mission_stops_the_robot_and_saves_the_map(tmp_pa
         cfg = daemon_config(Config(), eps, tmp_path, MISSION_TIMEOUT_S)
         config_file = tmp_path / "glassbot.yaml"
         config_file.write_text(msgspec.yaml.encode(cfg).decode())
+        notify = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)  # stands in for systemd
+        notify.bind(str(tmp_path / "notify"))
+        notify.setblocking(False)
+        env = {**os.environ, "NOTIFY_SOCKET": str(tmp_path / "notify"), "WATCHDOG_USEC": "1000000"}
         proc = subprocess.Popen(  # noqa: ASYNC220 (started once; its output is read in a thread)
             [sys.executable, "-m", "glassbot", "daemon", "--config", str(config_file), "--log-json"],
             stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT,
-            env={**os.environ},
+            env=env,
         )
         try:
             sock = Path(cfg.daemon.socket_path or "")
@@ -194,3 +199,11 @@ async def test_sigterm_during_a_mission_stops_the_robot_and_saves_the_map(tmp_pa
         assert "stopping: commanding zero velocity" in log
         classes, grid = load_ros_map(tmp_path / "map.yaml")
         assert classes.shape == grid.shape
+        messages = []
+        with contextlib.suppress(BlockingIOError):
+            while True:
+                messages.append(notify.recv(4096).decode())
+        notify.close()
+        assert any("READY=1" in m for m in messages), messages
+        assert "WATCHDOG=1" in messages  # pinged while scans and SIPs were fresh
+        assert messages[-1] == "STOPPING=1"

@@ -1,0 +1,81 @@
+"""`glassbot goto/status/stop/map save` against a running daemon (itself against both emulators)."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+from pathlib import Path
+
+import pytest
+
+from glassbot.cli import main
+from glassbot.config import Config
+from glassbot.daemon import warm_up
+from tests.fakes.poll import eventually
+from tests.test_daemon_e2e import rig
+
+pytestmark = pytest.mark.timeout(120)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _compiled() -> None:
+    warm_up(Config())
+
+
+async def cli(*argv: str) -> int:
+    """The CLI in a thread: it runs its own event loop, as from a shell."""
+    return await asyncio.to_thread(main, list(argv))
+
+
+async def test_status_goto_stop_and_map_save(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    async with rig(tmp_path) as r:
+        sock = str(r.daemon.control.path)
+        await eventually(
+            lambda: r.daemon.lidar.connected and r.daemon.base.connected, "devices up", within=30
+        )
+        capsys.readouterr()
+        assert await cli("status", "--json", "--socket", sock) == 0
+        status = json.loads(capsys.readouterr().out)
+        assert status["state"] == "idle"
+        assert status["lidar"]["connected"] and status["base"]["connected"]
+
+        gx, gy = r.goal()
+        assert await cli("goto", str(gx), str(gy), "--socket", sock) == 0
+        assert "started" in capsys.readouterr().out
+        await eventually(lambda: r.sim.robot.v > 0.05, "the robot drives", within=30)
+        assert await cli("status", "--socket", sock) == 0
+        human = capsys.readouterr().out
+        assert human.startswith(("driving", "planning"))
+        assert "lidar     connected" in human
+
+        assert await cli("stop", "--socket", sock) == 0
+        assert "aborted; the robot is stopped" in capsys.readouterr().out
+        await eventually(lambda: r.sim.robot.cmd_v == 0.0, "zero commanded", within=1.0)
+
+        assert await cli("map", "save", str(tmp_path / "floor"), "--socket", sock) == 0
+        written = capsys.readouterr().out.split()
+        assert {Path(p).name for p in written} == {"floor.yaml", "floor.pgm", "floor.npz"}
+        sizes = await asyncio.to_thread(lambda: [Path(p).stat().st_size for p in written])
+        assert min(sizes) > 0
+
+
+async def test_goto_wait_reports_failure_with_the_reason(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    async with rig(tmp_path) as r:
+        sock = str(r.daemon.control.path)
+        await eventually(
+            lambda: r.daemon.lidar.connected and r.daemon.base.connected, "devices up", within=30
+        )
+        start = r.sim.world.start
+        x, y = r.sim.world_to_odometry(start.x, start.y - 1.2)  # beyond the south wall
+        code = await cli("goto", str(x), str(y), "--wait", "--socket", sock)
+        captured = capsys.readouterr()
+        assert code == 1
+        assert "failed: unreachable" in captured.err
+        assert "left" in captured.out  # the progress lines
+
+
+async def test_no_daemon_is_a_clear_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert await cli("status", "--socket", str(tmp_path / "nobody.sock")) == 1
+    assert "no glassbot daemon at" in capsys.readouterr().err
