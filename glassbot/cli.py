@@ -13,7 +13,7 @@ from collections.abc import Sequence
 from glassbot import __version__, log
 
 # Each module defines `register(subparsers, common)`; the order is the order of `glassbot --help`.
-COMMAND_MODULES: tuple[str, ...] = ("glassbot.commands.config",)
+COMMAND_MODULES: tuple[str, ...] = ("glassbot.commands.config", "glassbot.commands.eval")
 
 EXIT_OK = 0
 EXIT_FAILED = 1

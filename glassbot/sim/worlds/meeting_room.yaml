@@ -42,6 +42,17 @@ drives:
     distance: 0.30
     extend: [0.5, 0.5]
     speed: 0.3
+  # Like the paper's method 2 (added for `glassbot eval --method 2`): from the hall towards the
+  # room's south glass at 45°, then along it at 30 cm, past the doorway, to the east corner.
+  method2:
+    kind: approach
+    start: [4.00, 1.50]
+    angle_deg: 45
+    wall: [[4.5, 3.0], [8.5, 3.0]]
+    side: right
+    distance: 0.30
+    extend: [0.5, 0.5]
+    speed: 0.3
   # Once around the meeting room, 0.8 m from its glass.
   around:
     kind: waypoints

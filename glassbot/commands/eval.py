@@ -1,0 +1,130 @@
+"""`glassbot eval`: the paper's mapping experiment (section 6.2, Table 3) in the world simulation.
+
+Pure orchestration: the drives, the maps and the scores come from `glassbot.evaluation`; this module
+parses the arguments and prints the tables (or one JSON object), and writes the figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import msgspec
+import yaml
+
+from glassbot import config
+from glassbot.evaluation import report
+from glassbot.evaluation.evaluate import EvalSettings
+from glassbot.evaluation.run import evaluate
+from glassbot.sim.laser import LaserParams
+from glassbot.sim.render import RenderError
+from glassbot.sim.world import World, WorldError
+
+PAPER_WORLDS = ("env1", "env2", "env3")
+
+
+def register(sub: Any, common: argparse.ArgumentParser) -> None:
+    p = sub.add_parser(
+        "eval",
+        parents=[common],
+        help="the paper's mapping experiment in simulation: Table 3 beside ours",
+        description="Drive the simulated robot along the paper's mapping drives (section 6.2.1), build "
+        "the raw-LRF map and the algorithm's map, and score both by Eq. 2 against the paper-style "
+        "baseline (panes made opaque) and against the ground truth.",
+    )
+    p.add_argument(
+        "--world",
+        nargs="+",
+        default=list(PAPER_WORLDS),
+        metavar="W",
+        help="built-in world names or world files (default: env1 env2 env3)",
+    )
+    p.add_argument("--method", type=int, choices=(1, 2), default=1, help="driving method of section 6.2.1")
+    p.add_argument("--seed", type=int, default=None, help="laser seed (default: sim.seed of the config)")
+    p.add_argument(
+        "--threshold", type=float, default=0.0, help="Eq. 2: a result cell is 1 where its count > T (0)"
+    )
+    p.add_argument(
+        "--baseline-threshold", type=float, default=0.0, help="the baseline: 1 where its hits > Tb (0)"
+    )
+    p.add_argument("--json", action="store_true", help="print one JSON object with every figure")
+    p.add_argument("--render", metavar="DIR", help="write Figures 13-15-like PNGs (baseline, raw, algorithm)")
+    p.add_argument("--readings", action="store_true", help="add the effect of each debatable reading")
+    p.add_argument("--no-alignment", action="store_true", help="skip the sweep over grid alignments (faster)")
+    p.add_argument(
+        "--laser",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="change a laser-model parameter (glassbot.sim.laser.LaserParams), e.g. echo=strongest; "
+        "the calibrated defaults are documented in docs/simulation.md",
+    )
+    p.set_defaults(func=run)
+
+
+def laser_params(changes: list[str]) -> LaserParams:
+    """LaserParams with `KEY=VALUE` changes (values read as YAML scalars), validated."""
+    fields = msgspec.to_builtins(LaserParams())
+    for item in changes:
+        key, sep, value = item.partition("=")
+        if not sep or key not in fields:
+            raise ValueError(f"expected KEY=VALUE with KEY one of {', '.join(fields)}; got {item!r}")
+        fields[key] = yaml.safe_load(value)
+    try:
+        return msgspec.convert(fields, LaserParams)
+    except msgspec.ValidationError as err:
+        raise ValueError(config.explain(err)) from None
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        cfg, _ = config.load_effective(args.config)
+    except config.ConfigError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    try:
+        worlds = [World.load(w) for w in args.world]
+    except WorldError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    try:
+        laser = laser_params(args.laser)
+    except ValueError as err:
+        print(f"error: --laser: {err}", file=sys.stderr)
+        return 2
+    settings = EvalSettings(
+        seed=cfg.sim.seed if args.seed is None else args.seed,
+        method=args.method,
+        threshold=args.threshold,
+        baseline_threshold=args.baseline_threshold,
+        laser=laser,
+        config=cfg,
+    )
+    try:
+        result = evaluate(worlds, settings, readings=args.readings, alignment=not args.no_alignment)
+    except WorldError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    if args.json:
+        doc = report.as_json(settings, result.results, result.readings)
+        print(json.dumps(doc, indent=1, allow_nan=False))
+    else:
+        print(report.text(settings, result.results, result.readings), end="")
+    if args.render:
+        from glassbot.evaluation.figures import render_maps  # noqa: PLC0415 (matplotlib only here)
+
+        out_dir = Path(args.render)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        try:
+            for world, runs, res in zip(worlds, result.runs, result.results, strict=True):
+                path = render_maps(
+                    out_dir / f"{res.world}-method{res.method}.png", world, res, runs.glass.trajectory
+                )
+                print(f"wrote {path}", file=sys.stderr if args.json else sys.stdout)
+        except RenderError as err:
+            print(f"error: {err}", file=sys.stderr)
+            return 1
+    return 0
