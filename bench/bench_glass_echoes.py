@@ -68,7 +68,8 @@ def shares(counts: np.ndarray) -> str:
 
 def main() -> None:
     header = " ".join(f"{k.name.lower()[:6]:>6}" for k in KINDS)
-    for echo in ("strongest", "first"):
+    default = LaserParams().echo
+    for echo in (default, *(e for e in ("first", "strongest") if e != default)):
         params = LaserParams(echo=echo)
         print(f"\necho selection: {echo}   shares in % of the beams whose first surface is glass")
         print(f"{'world':<6} {'drive':<8} {'which beams':<16} {header}")

@@ -147,14 +147,17 @@ def test_fresnel_reflectance_of_glass() -> None:
 
 @pytest.mark.parametrize("incidence_deg", [45.0, 70.0, 80.0])
 def test_the_share_of_returned_power_decides_between_phantom_and_transmitted(incidence_deg: float) -> None:
-    # Glass at x = 0.6; opaque walls 1 m either side of it (x = -0.4 and x = 1.6) with the same
-    # remission. The reflected and the transmitted paths have the same length and meet their walls at
-    # the same angle, so their returned powers differ only by R² against T². A low threshold keeps
-    # detection out of the way; fading shape 1 makes the winning probability the power share.
+    # The `strongest` receiver. Glass at x = 0.6; opaque walls 1 m either side of it (x = -0.4 and
+    # x = 1.6) with the same remission. The reflected and the transmitted paths have the same length
+    # and meet their walls at the same angle, so their returned powers differ only by R² against T². A
+    # low threshold keeps detection out of the way; fading shape 1 makes the winning probability the
+    # power share.
     w = world(
         [glass((0.6, -20.0), (0.6, 20.0)), wall((-0.4, -40.0), (-0.4, 40.0)), wall((1.6, -40.0), (1.6, 40.0))]
     )
-    params = msgspec.structs.replace(EXACT, reference_remission=0.01, reference_range_m=20.0, fading_shape=1)
+    params = msgspec.structs.replace(
+        EXACT, reference_remission=0.01, reference_range_m=20.0, fading_shape=1, echo="strongest"
+    )
     model = laser(params, seed=7)
     n = 4000
     r = model.scan(w, Pose2D(0.1, 0.0, 0.0), np.full(n, math.radians(incidence_deg)))
@@ -163,6 +166,31 @@ def test_the_share_of_returned_power_decides_between_phantom_and_transmitted(inc
     phantom = np.mean(r.echo == Echo.PHANTOM)
     assert np.mean(r.echo == Echo.TRANSMITTED) == pytest.approx(1.0 - phantom)
     assert phantom == pytest.approx(share, abs=4.0 * math.sqrt(share * (1 - share) / n) + 1e-3)
+
+
+@pytest.mark.parametrize("incidence_deg", [20.0, 45.0, 70.0])
+def test_the_first_echo_receiver_reports_the_nearer_of_mirror_image_and_wall_behind(incidence_deg: float) -> None:
+    # The default receiver reports the first echo above threshold (the LMS1xx's DIST1). Glass at
+    # x = 0.6, a wall 0.5 m in front of it (x = 0.1 - the mirror image lies 0.5 m behind the pane) and
+    # one 2 m behind it: every detected reflection comes back before the transmitted echo, so with
+    # a clean pane (no backscatter, far off its specular lobe) the mirror image is reported.
+    w = world(
+        [glass((0.6, -20.0), (0.6, 20.0)), wall((0.1, -40.0), (0.1, 40.0)), wall((2.6, -40.0), (2.6, 40.0))]
+    )
+    model = laser(msgspec.structs.replace(EXACT, echo="first"), seed=3)
+    r = model.scan(w, Pose2D(0.35, 0.0, 0.0), np.full(500, math.radians(incidence_deg)))
+    assert np.mean(r.echo == Echo.PHANTOM) > 0.95
+    alpha = math.radians(incidence_deg)
+    mirror = (0.25 + 0.5) / math.cos(alpha)
+    assert np.median(r.ranges[r.echo == Echo.PHANTOM]) == pytest.approx(mirror, abs=0.01)
+    # Swap the distances: the wall behind the pane is nearer than the mirror image, and wins.
+    w2 = world(
+        [glass((0.6, -20.0), (0.6, 20.0)), wall((-1.9, -40.0), (-1.9, 40.0)), wall((1.1, -40.0), (1.1, 40.0))]
+    )
+    r2 = laser(msgspec.structs.replace(EXACT, echo="first"), seed=3).scan(
+        w2, Pose2D(0.35, 0.0, 0.0), np.full(500, alpha)
+    )
+    assert np.mean(r2.echo == Echo.TRANSMITTED) > 0.95
 
 
 def test_noise_is_12_mm_with_a_per_run_bias_within_30_mm() -> None:

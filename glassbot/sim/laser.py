@@ -6,10 +6,10 @@ light): its own specular echo, strong only near normal incidence; the transmitte
 on to whatever lies behind; and the reflected share, which goes on in the mirror direction and, if
 it meets an opaque surface, comes back the same way: a "reflection noise" point behind the pane at
 the mirror image, at range = distance to the pane + distance from the pane to that surface. Every
-path's returned power is computed; the receiver reports one echo per beam (by default the strongest
-above the detection threshold, after speckle fading, so that the winner between comparable paths
-follows their shares of the returned power), with the datasheet's range noise, a per-run bias, and
-random dropouts. RSSI is the reported echo's power on a log scale.
+path's returned power is computed; the receiver reports one echo per beam (by default the first
+above the detection threshold after speckle fading, as the LMS1xx's DIST1 channel does; or the
+strongest), with the datasheet's range noise, a per-run bias, and random dropouts. RSSI is the
+reported echo's power on a log scale.
 
 Powers are normalised: 1.0 is what a white Lambertian target (remission 1) at 1 m returns at normal
 incidence. `docs/simulation.md` gives the physics, the parameters and their reasons.
@@ -75,9 +75,11 @@ class LaserParams(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_on
     # gives the reported echo equal to its share of the returned power; larger shapes (averaging
     # over the receiver aperture and the double pulse) make the strongest path win more surely.
     fading_shape: Annotated[int, msgspec.Meta(ge=1, le=64)] = 1
-    # Free: which echo a beam reports when several arrive above the threshold: the strongest (after
-    # fading), or the first (nearest). docs/simulation.md compares the two.
-    echo: Literal["strongest", "first"] = "strongest"
+    # Which echo a beam reports when several arrive above the threshold: the first (nearest) or the
+    # strongest (after fading). "first" is the device: the LMS1xx outputs its first reflected pulse in
+    # DIST1 and a second one, if any, in DIST2 (LMS1xx operating instructions, 3.8.4), and the driver
+    # reads DIST1. Calibrated: docs/simulation.md, "Calibration".
+    echo: Literal["strongest", "first"] = "first"
     dropout_probability: Probability = 0.001
     # RSSI: 1 at the detection threshold, this many counts per decade of power, saturating at 254.
     rssi_per_decade: Positive = 50.0
@@ -87,8 +89,11 @@ class LaserParams(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_on
     # Free: angular spread (1σ) of the pane's specular lobe: beam divergence, receiver field of
     # view, pane flatness and dust; sets both how bright and how wide the normal-incidence echo is.
     specular_spread_deg: Positive = 2.0
-    # Free: diffuse backscatter of the pane (dust, films), as a remission.
-    glass_backscatter: NonNegative = 0.0005
+    # Free: diffuse backscatter of the pane (dust, films), as a remission. Calibrated against the
+    # raw-LRF map to 0, a clean pane (docs/simulation.md, "Calibration"): any backscatter that the
+    # first-echo receiver can detect makes the pane visible at oblique incidence, which takes the raw
+    # map's Eq. 2 further below the paper's band.
+    glass_backscatter: NonNegative = 0.0
     # Glass interactions followed per beam (2**n paths at most).
     max_interactions: Annotated[int, msgspec.Meta(ge=1, le=6)] = 3
 
