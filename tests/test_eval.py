@@ -25,6 +25,12 @@ from glassbot.sim.world import World
 MAP_KEYS = {"error_rate", "error_rate_truth", "f1", "glass_recall", "phantoms"}
 
 
+@pytest.fixture(autouse=True)
+def _built_in_config(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The command reads $GLASSBOT_CONFIG; these tests compare with the built-in defaults."""
+    monkeypatch.delenv("GLASSBOT_CONFIG", raising=False)
+
+
 def eval_json(capsys: pytest.CaptureFixture[str], *args: str) -> dict[str, Any]:
     assert main(["eval", *args, "--json"]) == 0
     doc: dict[str, Any] = json.loads(capsys.readouterr().out)

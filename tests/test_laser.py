@@ -169,7 +169,9 @@ def test_the_share_of_returned_power_decides_between_phantom_and_transmitted(inc
 
 
 @pytest.mark.parametrize("incidence_deg", [20.0, 45.0, 70.0])
-def test_the_first_echo_receiver_reports_the_nearer_of_mirror_image_and_wall_behind(incidence_deg: float) -> None:
+def test_the_first_echo_receiver_reports_the_nearer_of_mirror_image_and_wall_behind(
+    incidence_deg: float,
+) -> None:
     # The default receiver reports the first echo above threshold (the LMS1xx's DIST1). Glass at
     # x = 0.6, a wall 0.5 m in front of it (x = 0.1 - the mirror image lies 0.5 m behind the pane) and
     # one 2 m behind it: every detected reflection comes back before the transmitted echo, so with

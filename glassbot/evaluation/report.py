@@ -135,7 +135,8 @@ def table3(results: Sequence[WorldEval]) -> str:
 
 def safety(results: Sequence[WorldEval]) -> str:
     lines = [
-        "Against the ground truth (safety): F1 of occupied cells, glass recall, phantoms behind the glass",
+        "Against the ground truth (safety): F1 of occupied cells, glass recall, phantoms (marked cells "
+        "farther than one cell from every true surface: the reflection ghosts)",
         f"{'world':<14}{'map':<11}{'F1':>6}{'prec.':>7}{'recall':>7}{'kappa':>7}{'glass':>7}{'phantoms':>10}"
         f"{'reduction':>11}",
     ]
@@ -255,4 +256,4 @@ def text(
         parts.append(align)
     if readings is not None:
         parts.append(readings_table(readings, results))
-    return "\n\n".join(parts) + "\n"
+    return "\n".join(line.rstrip() for line in "\n\n".join(parts).splitlines()) + "\n"
