@@ -128,6 +128,7 @@ def test_readings_flip_every_switch_once(capsys: pytest.CaptureFixture[str]) -> 
     assert rows[0]["field"] is None
     assert [r["field"] for r in rows[1:]] == [r.field for r in READINGS]
     defaults = Config().mapper
+    assert all(getattr(defaults, r.field) == r.default for r in READINGS)
     for row in rows[1:]:
         assert row["value"] != getattr(defaults, row["field"])
         assert set(row["worlds"]["env1"]) >= MAP_KEYS

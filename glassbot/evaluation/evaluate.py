@@ -1,6 +1,6 @@
 """Table 3 in simulation: the raw-LRF map and the algorithm's map of one drive, scored by Eq. 2.
 
-Two baselines, both named wherever a figure is printed (docs/algorithm.md, "Equation 2"):
+Two baselines, both named wherever a figure is printed (docs/algorithm.md, "`glassbot eval`"):
 
 - **paper** — section 6.2.2's baseline (Figure 13a): "the map generated if the transparent obstacles
   are transferred to opaque". The same drive, the same laser (same seed, so the same per-run bias),

@@ -20,26 +20,31 @@ from glassbot.mapper.transparent import TransparentMapper
 
 @dataclass(frozen=True, slots=True)
 class Reading:
-    """One switch of `MapperConfig` and the value that is not its default reading."""
+    """One switch of `MapperConfig`: its default reading and the other one."""
 
     field: str
-    alternative: Any
+    default: Any  # the reading docs/algorithm.md holds most faithful (MapperConfig's default)
+    other: Any
     entry: int  # the number of the reading in docs/algorithm.md, "Readings"
-    what: str  # what the alternative means, in a few words
+    what: str  # what the other reading means, in a few words
+
+    def flipped(self, current: Any) -> Any:
+        """The reading that is not in force: a config that already chose `other` is shown `default`."""
+        return self.default if current == self.other else self.other
 
 
 READINGS: tuple[Reading, ...] = (
-    Reading("wdc_reset", "scan", 2, "Alg. 1 l.24 unused: WDC cleared once per scan"),
-    Reading("cell0_persistent", False, 4, "CELL_0 lasts one scan"),
-    Reading("neighbor_mode", "cells", 5, "CELL_neighbor: cells within r of the last scan's cell"),
-    Reading("search_includes_end", True, 6, "the end cell takes part in Alg. 2's search"),
-    Reading("alg2_first_only", False, 8, "Alg. 2 visits every positive cell_L1 in turn"),
-    Reading("alg2_behind_op", "assign", 9, "Alg. 2 l.10/12 as assignments"),
-    Reading("sdc_clamp_zero", False, 10, "SDC may go below zero"),
-    Reading("moved_counts_rotation", False, 11, "a turn on the spot is not a move"),
-    Reading("flush_last_run", False, 12, "the last run of a scan is never scored"),
-    Reading("raster", "bresenham", 13, "Bresenham (8-connected) rasterisation"),
-    Reading("g_exponent", 2, 15, "g(x) = x²"),
+    Reading("wdc_reset", "run", "scan", 2, "Alg. 1 l.24 unused: WDC cleared once per scan"),
+    Reading("cell0_persistent", True, False, 4, "CELL_0 lasts one scan"),
+    Reading("neighbor_mode", "beams", "cells", 5, "CELL_neighbor: cells within r of the last scan's cell"),
+    Reading("search_includes_end", False, True, 6, "the end cell takes part in Alg. 2's search"),
+    Reading("alg2_first_only", True, False, 8, "Alg. 2 visits every positive cell_L1 in turn"),
+    Reading("alg2_behind_op", "subtract", "assign", 9, "Alg. 2 l.10/12 as assignments"),
+    Reading("sdc_clamp_zero", True, False, 10, "SDC may go below zero"),
+    Reading("moved_counts_rotation", True, False, 11, "a turn on the spot is not a move"),
+    Reading("flush_last_run", True, False, 12, "the last run of a scan is never scored"),
+    Reading("raster", "supercover", "bresenham", 13, "Bresenham (8-connected) rasterisation"),
+    Reading("g_exponent", 1, 2, 15, "g(x) = x²"),
 )
 
 
@@ -53,17 +58,25 @@ class ReadingEffect:
     phantom_reduction: dict[str, float]  # against the raw map's phantoms of that world
 
     @property
+    def what(self) -> str:
+        if self.reading is None:
+            return "the readings of the config"
+        if self.value == self.reading.default:
+            return "the default reading (the config holds the other)"
+        return self.reading.what
+
+    @property
     def label(self) -> str:
         if self.reading is None:
             return "defaults"
-        return f"{self.reading.field}: {self.value!r}"
+        return f"#{self.reading.entry} {self.reading.field}: {self.value}"
 
     def as_dict(self) -> dict[str, Any]:
         return {
             "field": None if self.reading is None else self.reading.field,
             "value": self.value,
             "entry": None if self.reading is None else self.reading.entry,
-            "what": "the default readings" if self.reading is None else self.reading.what,
+            "what": self.what,
             "worlds": {
                 name: {**s.as_dict(), "phantom_reduction": self.phantom_reduction[name]}
                 for name, s in self.scores.items()
@@ -85,7 +98,8 @@ def readings_effect(
     out: list[ReadingEffect] = []
     variants: list[tuple[Reading | None, Any, MapperConfig]] = [(None, None, settings.config.mapper)]
     for r in READINGS:
-        variants.append((r, r.alternative, with_mapper(settings, **{r.field: r.alternative})))
+        value = r.flipped(getattr(settings.config.mapper, r.field))
+        variants.append((r, value, with_mapper(settings, **{r.field: value})))
     for reading, value, mapper in variants:
         scores = {res.world: _score(w, res, settings, mapper) for w, res in zip(runs, results, strict=True)}
         reduction = {

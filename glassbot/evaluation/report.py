@@ -202,14 +202,12 @@ def readings_table(effects: Sequence[ReadingEffect], results: Sequence[WorldEval
         f"{'raw LRF map (unchanged)':<34}" + "".join(f"{_cell(r.raw, math.nan):<{width}}" for r in results),
     ]
     for e in effects:
-        label = "defaults" if e.reading is None else f"#{e.reading.entry} {e.reading.field}: {e.value}"
         lines.append(
-            f"{label:<34}" + "".join(f"{_cell(e.scores[w], e.phantom_reduction[w]):<{width}}" for w in worlds)
+            f"{e.label:<34}"
+            + "".join(f"{_cell(e.scores[w], e.phantom_reduction[w]):<{width}}" for w in worlds)
         )
     lines.append("")
-    lines.extend(
-        f"#{e.reading.entry} {e.reading.field}: {e.value} — {e.reading.what}" for e in effects if e.reading
-    )
+    lines.extend(f"#{e.reading.entry} {e.reading.field}: {e.value} — {e.what}" for e in effects if e.reading)
     return "\n".join(lines)
 
 
