@@ -11,7 +11,10 @@
 # 0.7, frames 0.4). Nothing opaque stands right behind the glass (the paper's assumption 2): the
 # nearest opaque surface behind the panes is the north wall, 2.03 m away.
 # The mission of Figure 17 (start and destination with the glass between them) is `start` →
-# `destination`; the two mapping drives of section 6.2.1 are `method1` and `method2`.
+# `destination`, 0.8 m behind the glass (guessed). Not further: through the clean panes the laser's
+# first echo shows the mirror image of the south wall 1.5 m behind the glass (y ≈ 3.0), dense enough
+# that Algorithm 1 maps it as opaque (docs/simulation.md, "calibration"), and a goal within the
+# inflation of that ghost (y > 2.5) is refused as goal_blocked; the two mapping drives of section 6.2.1 are `method1` and `method2`.
 version: 1
 name: env1
 description: "Jung et al. 2020, Figure 11a: three 5 mm panes in line, 5 x 4 cm posts in the gaps"
@@ -28,7 +31,7 @@ glass_walls:
     post: [0.05, 0.04]
 start: {x: 1.00, y: 0.60, theta_deg: 0}
 goals:
-  destination: {x: 1.20, y: 2.60, theta_deg: 90}
+  destination: {x: 1.20, y: 2.30, theta_deg: 90}
 drives:
   # Method 1: alongside the glass at 30 cm (robot centre to the panes' centre line), south side.
   method1:
