@@ -21,6 +21,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "glassbot.commands.daemon",
     "glassbot.commands.mission",
     "glassbot.commands.demo",
+    "glassbot.commands.eval",
 )
 
 EXIT_OK = 0
