@@ -114,7 +114,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(report.text(settings, result.results, result.readings), end="")
     if args.render:
-        from glassbot.evaluation.figures import render_maps  # noqa: PLC0415 (matplotlib only here)
+        from glassbot.evaluation.figures import render_maps
 
         out_dir = Path(args.render)
         out_dir.mkdir(parents=True, exist_ok=True)
