@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import signal
 import sys
 from typing import Any
 
@@ -83,10 +84,12 @@ async def _serve(args: argparse.Namespace, world: Any, cfg: config.Config, seed:
         f"base.port={eps.base_url}",
         flush=True,
     )
+    stop = asyncio.Event()
+    loop = asyncio.get_running_loop()
+    for sig in (signal.SIGINT, signal.SIGTERM):  # Ctrl-C, and `kill` or systemd alike
+        loop.add_signal_handler(sig, stop.set)
     try:
-        await asyncio.Event().wait()
-    except asyncio.CancelledError:
-        pass
+        await stop.wait()
     finally:
         await sim.close()
         print(f"stopped: {sim.collisions} collisions, {sim.trail.length():.2f} m driven", flush=True)
