@@ -20,18 +20,8 @@ import numpy.typing as npt
 from glassbot.evaluation.evaluate import WorldEval
 from glassbot.fileio import atomic_writer
 from glassbot.sim.drives import Trajectory
-from glassbot.sim.render import GLASS_COLOUR, PATH_COLOUR, RenderError
+from glassbot.sim.render import GLASS_COLOUR, PATH_COLOUR, figure_class
 from glassbot.sim.world import World
-
-
-def _figure_class() -> Any:
-    try:
-        from matplotlib.figure import Figure  # noqa: PLC0415 (optional dependency)
-    except ImportError:
-        raise RenderError(
-            "drawing pictures needs matplotlib: pip install 'glassbot[viz]' (or pip install matplotlib)"
-        ) from None
-    return Figure
 
 
 def _grey(counts: npt.NDArray[Any]) -> npt.NDArray[np.float64]:
@@ -48,7 +38,7 @@ def render_maps(
     path: str | os.PathLike[str], world: World, result: WorldEval, trajectory: Trajectory
 ) -> Path:
     """One PNG with three panels: (a) baseline, (b) only data from LRF, (c) LRF and the algorithm."""
-    figure_cls = _figure_class()
+    figure_cls = figure_class()
     maps = result.maps
     spec, (rows, cols) = maps.spec, maps.window
     res = spec.resolution

@@ -24,7 +24,7 @@ import numpy.typing as npt
 from glassbot.config import MapperConfig, Mount
 from glassbot.jit import njit
 from glassbot.mapper.grid import GridSpec
-from glassbot.types import Pose2D
+from glassbot.types import LaserScan, Pose2D
 
 IntArray = npt.NDArray[np.int64]
 
@@ -189,3 +189,31 @@ def mark_seen(  # noqa: PLR0917 (a numba kernel)
 def line_buffer(spec: GridSpec) -> IntArray:
     """Room for the longest line on this grid (corner to corner, supercover)."""
     return np.empty(spec.width + spec.height + 1, dtype=np.int64)
+
+
+def scan_cells(
+    ranges: npt.NDArray[np.float32],
+    scan: LaserScan,
+    sensor: Pose2D,
+    cfg: MapperConfig,
+    *,
+    spec: GridSpec,
+    out: IntArray,
+) -> tuple[int, int]:
+    """`beam_cells` for one scan from the laser's pose: (beams out of range, beams off the grid)."""
+    return beam_cells(
+        ranges,
+        float(scan.angle_min),
+        float(scan.angle_increment),
+        float(sensor.x),
+        float(sensor.y),
+        float(sensor.theta),
+        float(cfg.d_min_m),
+        float(cfg.d_max_m),
+        float(spec.origin_x),
+        float(spec.origin_y),
+        float(spec.resolution),
+        spec.width,
+        spec.height,
+        out,
+    )

@@ -19,7 +19,7 @@ import numpy.typing as npt
 from glassbot.config import MapperConfig
 from glassbot.jit import njit
 from glassbot.mapper.classify import classify_into
-from glassbot.mapper.geometry import IntArray, beam_cells, line_buffer, mark_seen
+from glassbot.mapper.geometry import IntArray, line_buffer, mark_seen, scan_cells
 from glassbot.mapper.grid import GridSpec
 from glassbot.types import LaserScan, Pose2D
 
@@ -68,22 +68,7 @@ class RawMapper:
         r_row, r_col = spec.world_to_cell(sensor_pose.x, sensor_pose.y)
         if not spec.contains(r_row, r_col):
             return
-        n_invalid, n_outside = beam_cells(
-            ranges,
-            float(scan.angle_min),
-            float(scan.angle_increment),
-            float(sensor_pose.x),
-            float(sensor_pose.y),
-            float(sensor_pose.theta),
-            float(cfg.d_min_m),
-            float(cfg.d_max_m),
-            float(spec.origin_x),
-            float(spec.origin_y),
-            float(spec.resolution),
-            spec.width,
-            spec.height,
-            self._cells,
-        )
+        n_invalid, n_outside = scan_cells(ranges, scan, sensor_pose, cfg, spec=spec, out=self._cells)
         self.beams_out_of_range += n_invalid
         self.beams_off_grid += n_outside
         count_hits(self._cells, self._hits)

@@ -30,7 +30,7 @@ from glassbot import log
 from glassbot.config import MapperConfig
 from glassbot.jit import njit
 from glassbot.mapper.classify import classify_into
-from glassbot.mapper.geometry import IntArray, beam_cells, line_buffer, mark_seen, raster
+from glassbot.mapper.geometry import IntArray, line_buffer, mark_seen, raster, scan_cells
 from glassbot.mapper.grid import GridSpec
 from glassbot.types import LaserScan, Pose2D
 
@@ -342,22 +342,7 @@ class TransparentMapper:
             _log.warning("laser outside the map; scan skipped", x=sensor_pose.x, y=sensor_pose.y)
             self._n_prev = 0
             return
-        n_invalid, n_outside = beam_cells(
-            ranges,
-            float(scan.angle_min),
-            float(scan.angle_increment),
-            float(sensor_pose.x),
-            float(sensor_pose.y),
-            float(sensor_pose.theta),
-            float(cfg.d_min_m),
-            float(cfg.d_max_m),
-            float(spec.origin_x),
-            float(spec.origin_y),
-            float(spec.resolution),
-            spec.width,
-            spec.height,
-            self._cells,
-        )
+        n_invalid, n_outside = scan_cells(ranges, scan, sensor_pose, cfg, spec=spec, out=self._cells)
         st[S_OUT_OF_RANGE] += n_invalid
         st[S_OFF_GRID] += n_outside
         transparent_scan(

@@ -53,7 +53,7 @@ class RenderError(RuntimeError):
     """A picture cannot be drawn (matplotlib is missing)."""
 
 
-def _figure_class() -> Any:
+def figure_class() -> Any:
     try:
         from matplotlib.figure import Figure  # noqa: PLC0415 (optional dependency)
     except ImportError:
@@ -75,7 +75,7 @@ def render(
     dpi: int = 120,
 ) -> Path:
     """Draw the world (and optionally a path, one scan and a map's cells) to a PNG at `path`."""
-    figure_cls = _figure_class()
+    figure_cls = figure_class()
     x0, y0, x1, y1 = world.bounds()
     w, h = max(x1 - x0, 1.0), max(y1 - y0, 1.0)
     scale = 8.0 / max(w, h)
