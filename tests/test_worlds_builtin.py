@@ -18,7 +18,7 @@ from glassbot.sim.world import Segments, World, builtin_names
 
 PAPER = ("env1", "env2", "env3")
 PLANNER = PlannerConfig()
-INFLATION_M = PLANNER.robot_radius_m + PLANNER.margin_m  # 0.31 m
+INFLATION_M = PLANNER.robot_radius_m + PLANNER.margin_m  # 0.38 m with the defaults
 
 
 def test_the_papers_rooms_and_at_least_two_of_our_own_ship() -> None:
