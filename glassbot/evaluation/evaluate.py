@@ -13,8 +13,9 @@ Two baselines, both named wherever a figure is printed (docs/algorithm.md, "`gla
 
 Equation 2 binarises the result, `cell_result > threshold`, on each map's counter layer: the raw
 map's hits, the algorithm's SDC. The default threshold 0 makes every cell the map marks a 1 — for the
-algorithm candidates included, which is what the planner blocks (`planner.candidates_blocked`). A
-sweep over the threshold shows how much the figures depend on it.
+algorithm candidates included (the SDC map as the paper draws it). The daemon's planner blocks only
+OBSTACLE (SDC ≥ 5) by default (`planner.candidates_blocked`); the sweep's T = 4 row is that map. The
+sweep shows how much the figures depend on the threshold.
 
 Eq. 2 divides by n·m: the grid covers the world's bounding box (the paper's maps cover the 4 m ×
 3.53 m room) with one cell to spare on each side so that an echo a bias beyond a wall still lands on

@@ -18,8 +18,8 @@ def definitions(settings: EvalSettings) -> dict[str, str]:
         "error_rate": "Eq. 2 (section 6.4) in percent against the paper-style baseline, over the cells of "
         "the world's bounding box",
         "error_rate_truth": "Eq. 2 in percent against the ground truth (glass counted as obstacle)",
-        "binarisation": f"a result cell is 1 where its count > {t} (raw map: hits; algorithm: SDC, so "
-        "candidates count, as the planner blocks them)",
+        "binarisation": f"a result cell is 1 where its count > {t} (raw map: hits; algorithm: SDC, "
+        "candidates included; T = 4 is the map the planner blocks by default)",
         "baseline": "paper-style (section 6.2.2, Figure 13a): the same drive with the same laser in the "
         f"room with every pane made opaque (World.with_glass_opaque()), raw-LRF map, 1 where hits > {tb}",
         "truth": "World.rasterize(): every cell a surface passes through or a solid covers, glass included",
