@@ -38,7 +38,8 @@ def common_options() -> argparse.ArgumentParser:
         help="config file (default: $GLASSBOT_CONFIG, then "
         "/etc/glassbot/glassbot.yaml, then built-in defaults)",
     )
-    common.add_argument("--log-level", default="info", choices=["debug", "info", "warning", "error"])
+    # No default here: a subcommand may set its own `default_log_level` (info otherwise).
+    common.add_argument("--log-level", choices=["debug", "info", "warning", "error"])
     common.add_argument(
         "--log-json",
         action="store_true",
@@ -64,7 +65,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    log.setup(level=args.log_level, json=args.log_json)
+    log.setup(level=args.log_level or getattr(args, "default_log_level", "info"), json=args.log_json)
     try:
         code: int = args.func(args)
     except KeyboardInterrupt:

@@ -28,3 +28,14 @@ async def test_the_loop_runs_in_debug_mode() -> None:
     import asyncio
 
     assert asyncio.get_running_loop().get_debug()
+
+
+def test_log_level_defaults_to_info_and_the_demo_to_warning() -> None:
+    from glassbot.cli import build_parser
+
+    parser = build_parser()
+    assert parser.parse_args(["demo"]).default_log_level == "warning"
+    daemon = parser.parse_args(["daemon"])
+    assert daemon.log_level is None
+    assert getattr(daemon, "default_log_level", "info") == "info"
+    assert parser.parse_args(["demo", "--log-level", "debug"]).log_level == "debug"

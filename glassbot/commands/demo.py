@@ -22,7 +22,8 @@ def register(sub: Any, common: argparse.ArgumentParser) -> None:
     p.add_argument("--timeout", type=float, default=300.0, help="mission timeout, seconds (default: 300)")
     p.add_argument("--json", action="store_true", help="end with the summary as one JSON object")
     # The progress line and the summary are the demo's output; the daemon's info lines would bury them.
-    p.set_defaults(func=run, log_level="warning")
+    # (Not `log_level=`: the option's action is shared by every subcommand through `parents`.)
+    p.set_defaults(func=run, default_log_level="warning")
 
 
 def run(args: argparse.Namespace) -> int:
