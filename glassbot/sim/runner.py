@@ -123,6 +123,9 @@ class Simulation:
         return float(c * dx + sn * dy), float(-sn * dx + c * dy)
 
     async def start(self) -> None:
+        # Compile the ray tracer now (seconds on a cold numba cache), not inside the first sweep,
+        # where it would stall the laser's stream and look like a dead link to the client.
+        await asyncio.to_thread(LaserModel(np.random.default_rng(0)).scan, self.world, self.world.start)
         await self.lidar.start()
         try:
             await self.base.start()
