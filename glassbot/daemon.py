@@ -143,7 +143,7 @@ class Daemon:
             for sig in (signal.SIGTERM, signal.SIGINT):
                 loop.remove_signal_handler(sig)
             self.notifier.stopping()
-            self._save_map_quietly()
+            await self._save_map_quietly()
             await self.control.close()
             self.notifier.close()
             _log.info("stopped")
@@ -327,7 +327,7 @@ class Daemon:
             else:
                 _log.error("mission ended", **mission.summary())
         self.control.publish("status", self.status())
-        self._save_map_quietly()
+        await self._save_map_quietly()
 
     # ---- device callbacks -----------------------------------------------------------------------------
 
@@ -384,7 +384,7 @@ class Daemon:
                 control.INVALID_PARAMS, "map.save needs {'path': 'file stem or .yaml'}"
             )
         try:
-            written = self.save_map(Path(path))
+            written = await self.save_map(Path(path))
         except OSError as err:
             raise control.RequestError(control.REFUSED, f"cannot write the map: {err}") from None
         return {"written": [str(p) for p in written]}
@@ -423,18 +423,16 @@ class Daemon:
 
     # ---- the map ------------------------------------------------------------------------------------
 
-    def save_map(self, path: Path) -> list[Path]:
-        """`path`.yaml + .pgm (ROS map_server) and `path`.npz (the counters), each written atomically."""
-        stem = path.with_suffix("") if path.suffix in (".yaml", ".pgm", ".npz") else path
-        yaml_path = stem.with_name(stem.name + ".yaml")
-        pgm = save_ros_map(yaml_path, self.classes, self.grid, self.cfg.planner.candidates_blocked)
-        npz = stem.with_name(stem.name + ".npz")
-        save_layers(npz, self.grid, self.mapper.layers())
-        return [yaml_path, pgm, npz]
+    async def save_map(self, path: Path) -> list[Path]:
+        """A snapshot of the map, written in a thread (fsync takes long enough to stall the loop)."""
+        classes = self.classes.copy()
+        layers = {name: np.array(layer, copy=True) for name, layer in self.mapper.layers().items()}
+        blocked = self.cfg.planner.candidates_blocked
+        return await asyncio.to_thread(write_map, path, self.grid, classes, layers, blocked)
 
-    def _save_map_quietly(self) -> None:
+    async def _save_map_quietly(self) -> None:
         try:
-            written = self.save_map(self.state_dir / "map")
+            written = await self.save_map(self.state_dir / "map")
         except OSError as err:
             _log.error("could not save the map", error=str(err), dir=str(self.state_dir))
             return
@@ -451,3 +449,19 @@ def _percentiles(samples: deque[float]) -> dict[str, float] | None:
         "p99": round(float(np.percentile(a, 99)), 3),
         "max": round(float(a.max()), 3),
     }
+
+
+def write_map(
+    path: Path,
+    grid: mapper.GridSpec,
+    classes: npt.NDArray[np.int8],
+    layers: dict[str, npt.NDArray[Any]],
+    candidates_blocked: bool,
+) -> list[Path]:
+    """`path`.yaml + .pgm (ROS map_server) and `path`.npz (the counters), each written atomically."""
+    stem = path.with_suffix("") if path.suffix in (".yaml", ".pgm", ".npz") else path
+    yaml_path = stem.with_name(stem.name + ".yaml")
+    pgm = save_ros_map(yaml_path, classes, grid, candidates_blocked)
+    npz = stem.with_name(stem.name + ".npz")
+    save_layers(npz, grid, layers)
+    return [yaml_path, pgm, npz]

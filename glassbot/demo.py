@@ -103,7 +103,7 @@ async def demo(
     with tempfile.TemporaryDirectory(prefix="glassbot-demo-") as tmp:
         run_dir = Path(tmp)
         sim = Simulation(world, rate=rate, seed=seed, mount=cfg.lidar.mount, base_pty=run_dir / "p3dx")
-        with SimulationThread(sim) as eps:
+        async with SimulationThread(sim) as eps:
             dcfg = daemon_config(cfg, eps, out_dir, mission_timeout_s=timeout_s)
             daemon = Daemon(dcfg, socket_path=run_dir / "control.sock", state_dir=out_dir)
             goal = sim.world_to_odometry(goal_pose.x, goal_pose.y)

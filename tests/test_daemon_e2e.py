@@ -53,20 +53,19 @@ def _compiled() -> None:
 @contextlib.asynccontextmanager
 async def rig(tmp_path: Path, *, device_lost_timeout_s: float = 10.0) -> AsyncIterator[Rig]:
     sim = Simulation(World.load("env1"), base_pty=tmp_path / "p3dx")
-    with SimulationThread(sim) as eps:
-        async with TcpProxy(eps.lidar_host, eps.lidar_port) as proxy:
-            via_proxy = Endpoints(proxy.host, proxy.port, eps.base_url)
-            cfg = daemon_config(Config(), via_proxy, tmp_path, MISSION_TIMEOUT_S)
-            cfg = msgspec.structs.replace(
-                cfg, safety=msgspec.structs.replace(cfg.safety, device_lost_timeout_s=device_lost_timeout_s)
-            )
-            daemon = Daemon(cfg, state_dir=tmp_path)
-            task = asyncio.create_task(daemon.run())
-            try:
-                yield Rig(sim, daemon, proxy, tmp_path)
-            finally:
-                daemon.stopping.set()
-                await asyncio.wait_for(task, 15)
+    async with SimulationThread(sim) as eps, TcpProxy(eps.lidar_host, eps.lidar_port) as proxy:
+        via_proxy = Endpoints(proxy.host, proxy.port, eps.base_url)
+        cfg = daemon_config(Config(), via_proxy, tmp_path, MISSION_TIMEOUT_S)
+        cfg = msgspec.structs.replace(
+            cfg, safety=msgspec.structs.replace(cfg.safety, device_lost_timeout_s=device_lost_timeout_s)
+        )
+        daemon = Daemon(cfg, state_dir=tmp_path)
+        task = asyncio.create_task(daemon.run())
+        try:
+            yield Rig(sim, daemon, proxy, tmp_path)
+        finally:
+            daemon.stopping.set()
+            await asyncio.wait_for(task, 15)
 
 
 async def test_mission_past_the_glass_reaches_the_goal_without_collision(tmp_path: Path) -> None:
@@ -165,7 +164,7 @@ async def eventually_async(condition: Callable[[], Awaitable[bool]], what: str, 
 
 async def test_sigterm_during_a_mission_stops_the_robot_and_saves_the_map(tmp_path: Path) -> None:
     sim = Simulation(World.load("env1"), base_pty=tmp_path / "p3dx")
-    with SimulationThread(sim) as eps:
+    async with SimulationThread(sim) as eps:
         cfg = daemon_config(Config(), eps, tmp_path, MISSION_TIMEOUT_S)
         config_file = tmp_path / "glassbot.yaml"
         config_file.write_text(msgspec.yaml.encode(cfg).decode())

@@ -157,7 +157,10 @@ def vars_of(endpoints: Endpoints) -> dict[str, object]:
 
 
 class SimulationThread:
-    """A `Simulation` in a thread of its own: ``with SimulationThread(sim) as eps: …``."""
+    """A `Simulation` in a thread of its own: ``with SimulationThread(sim) as eps: …``.
+
+    From a coroutine use ``async with``: starting and joining the thread then happen off the loop.
+    """
 
     def __init__(self, sim: Simulation, start_timeout: float = 10.0) -> None:
         self.sim = sim
@@ -181,6 +184,14 @@ class SimulationThread:
         self, et: type[BaseException] | None, e: BaseException | None, tb: TracebackType | None
     ) -> None:
         self.stop()
+
+    async def __aenter__(self) -> Endpoints:
+        return await asyncio.to_thread(self.__enter__)
+
+    async def __aexit__(
+        self, et: type[BaseException] | None, e: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        await asyncio.to_thread(self.stop)
 
     def stop(self) -> None:
         if self._loop is not None and self._stop is not None and self._loop.is_running():
