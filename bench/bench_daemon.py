@@ -25,6 +25,7 @@ from glassbot.daemon import Daemon, warm_up
 from glassbot.demo import daemon_config, run_mission
 from glassbot.sim.runner import Endpoints
 from glassbot.sim.world import World
+from glassbot.types import Pose2D
 
 LISTEN = re.compile(r"lidar at (?P<host>[\d.]+):(?P<port>\d+), base at (?P<base>\S+),")
 
@@ -44,9 +45,8 @@ async def bench(world_name: str, goal_name: str) -> None:
             cfg = daemon_config(Config(), eps, Path(tmp), mission_timeout_s=300)
             daemon = Daemon(cfg, state_dir=Path(tmp))
             g = world.goals[goal_name]
-            s = world.start
-            c, sn = np.cos(s.theta), np.sin(s.theta)
-            goal = (float(c * (g.x - s.x) + sn * (g.y - s.y)), float(-sn * (g.x - s.x) + c * (g.y - s.y)))
+            goal_in_map = world.start.inverse().compose(Pose2D(g.x, g.y))
+            goal = (goal_in_map.x, goal_in_map.y)
             runner = asyncio.create_task(daemon.run())
             await daemon.lidar.up.wait()
             await daemon.base.up.wait()

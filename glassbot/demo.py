@@ -10,7 +10,6 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import tempfile
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,7 +21,7 @@ import numpy as np
 from glassbot import log
 from glassbot.config import Config
 from glassbot.control_client import ControlClient
-from glassbot.daemon import Daemon, warm_up
+from glassbot.daemon import Daemon
 from glassbot.sim.runner import Endpoints, Simulation, SimulationThread
 from glassbot.sim.world import World
 
@@ -107,7 +106,6 @@ async def demo(
             dcfg = daemon_config(cfg, eps, out_dir, mission_timeout_s=timeout_s)
             daemon = Daemon(dcfg, socket_path=run_dir / "control.sock", state_dir=out_dir)
             goal = sim.world_to_odometry(goal_pose.x, goal_pose.y)
-            started = time.monotonic()
             runner = asyncio.create_task(daemon.run())
             try:
                 status = await run_mission(daemon, goal, timeout_s + 30.0, on_status)
@@ -115,7 +113,6 @@ async def demo(
                 daemon.stopping.set()
                 with contextlib.suppress(Exception):
                     await asyncio.wait_for(runner, 15.0)
-            duration = time.monotonic() - started
             mission = status["mission"]
             picture = await asyncio.to_thread(draw, out_dir / "demo.png", sim, daemon, mission)
             return DemoResult(
@@ -124,7 +121,7 @@ async def demo(
                 detail=mission.get("detail"),
                 world=world.name,
                 goal_world=(goal_pose.x, goal_pose.y),
-                duration_s=round(mission["elapsed_s"] if mission.get("elapsed_s") else duration, 2),
+                duration_s=round(mission["elapsed_s"], 2),
                 path_length_m=round(sim.trail.length(), 2),
                 replans=int(mission["replans"]),
                 collisions=sim.collisions,
@@ -160,7 +157,3 @@ def draw(path: Path, sim: Simulation, daemon: Daemon, mission: dict[str, Any]) -
     except RenderError as err:
         _log.warning("no picture", error=str(err))
         return None
-
-
-def prepare(cfg: Config) -> None:
-    warm_up(cfg)

@@ -45,7 +45,6 @@ class Mission:
     replans: int = 0
     distance_left_m: float | None = None
     driven_m: float = 0.0
-    path: list[tuple[float, float]] = field(default_factory=list)
 
     def finish(self, state: MissionState, reason: str | None = None, detail: str | None = None) -> None:
         if not self.state.active:

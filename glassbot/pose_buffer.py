@@ -34,10 +34,6 @@ class PoseBuffer:
             self._stamps.popleft()
             self._poses.popleft()
 
-    def clear(self) -> None:
-        self._stamps.clear()
-        self._poses.clear()
-
     def latest(self) -> tuple[float, Pose2D] | None:
         return (self._stamps[-1], self._poses[-1]) if self._stamps else None
 

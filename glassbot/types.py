@@ -37,6 +37,11 @@ class Pose2D:
             wrap_angle(self.theta + other.theta),
         )
 
+    def inverse(self) -> Pose2D:
+        """The parent frame seen from this pose: ``p.inverse().compose(q)`` is q in p's frame."""
+        c, s = math.cos(self.theta), math.sin(self.theta)
+        return Pose2D(-c * self.x - s * self.y, s * self.x - c * self.y, wrap_angle(-self.theta))
+
     def distance_to(self, other: Pose2D) -> float:
         return math.hypot(other.x - self.x, other.y - self.y)
 

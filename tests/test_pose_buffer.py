@@ -50,3 +50,14 @@ def test_moved_thresholds() -> None:
     assert not moved(a, Pose2D(0.005, 0.0, 0.005), 0.01, 0.01)
     assert moved(a, Pose2D(0.02, 0.0, 0.0), 0.01, 0.01)
     assert moved(a, Pose2D(0.0, 0.0, 0.02), 0.01, 0.01)
+
+
+def test_pose_inverse_undoes_compose() -> None:
+    from glassbot.types import Pose2D
+
+    a = Pose2D(1.0, -2.0, 2.5)
+    b = Pose2D(0.3, 0.4, -1.0)
+    back = a.inverse().compose(a.compose(b))
+    assert (back.x, back.y, back.theta) == pytest.approx((b.x, b.y, b.theta))
+    origin = a.compose(a.inverse())
+    assert (origin.x, origin.y, origin.theta) == pytest.approx((0.0, 0.0, 0.0), abs=1e-12)

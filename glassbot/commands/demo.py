@@ -28,7 +28,8 @@ def register(sub: Any, common: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from glassbot.commands.mission import progress_line
-    from glassbot.demo import demo, prepare
+    from glassbot.daemon import warm_up
+    from glassbot.demo import demo
     from glassbot.sim.world import World, WorldError
 
     try:
@@ -47,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"error: world {world.name} names no goals; add one under `goals:`", file=sys.stderr)
         return 2
     print(f"compiling kernels, starting the simulator ({world.name}) and the daemon ...", flush=True)
-    prepare(cfg)
+    warm_up(cfg)
     tty = sys.stdout.isatty()
     last = [""]
 

@@ -52,7 +52,8 @@ def socket_path(args: argparse.Namespace) -> Path:
         return Path(args.socket)
     try:
         cfg, _ = config.load_effective(args.config)
-    except config.ConfigError:
+    except config.ConfigError as err:
+        print(f"warning: {err}; using the default socket path", file=sys.stderr)
         cfg = config.Config()
     return Path(cfg.daemon.socket_path) if cfg.daemon.socket_path else default_socket_path()
 

@@ -12,7 +12,6 @@ import asyncio
 import contextlib
 import itertools
 import threading
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
@@ -117,10 +116,8 @@ class Simulation:
 
     def world_to_odometry(self, x: float, y: float) -> tuple[float, float]:
         """A world point in the odometry frame that the daemon maps in (the robot's start is its origin)."""
-        s = self.world.start
-        dx, dy = x - s.x, y - s.y
-        c, sn = np.cos(s.theta), np.sin(s.theta)
-        return float(c * dx + sn * dy), float(-sn * dx + c * dy)
+        p = self.world.start.inverse().compose(Pose2D(x, y))
+        return p.x, p.y
 
     async def start(self) -> None:
         # Compile the ray tracer now (seconds on a cold numba cache), not inside the first sweep,
@@ -198,11 +195,6 @@ class SimulationThread:
             self._loop.call_soon_threadsafe(self._stop.set)
         if self._thread is not None:
             self._thread.join(10.0)
-
-    def call(self, fn: Callable[[], object]) -> None:
-        """Run a callable in the simulation's loop (fault injection in tests)."""
-        assert self._loop is not None
-        self._loop.call_soon_threadsafe(fn)
 
     def _main(self) -> None:
         async def run() -> None:
