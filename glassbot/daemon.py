@@ -5,7 +5,8 @@ mount), the mapper update, a replan when the map blocks the path or the robot le
 safety checks and the follower's command to the base. Device links, the control socket, sd_notify,
 safety and the follower live in their own modules beside this one; this file ties them together.
 
-Frames: the map frame is the odometry frame at connection (the robot starts at (0, 0, 0)).
+Frames: the map frame is the odometry frame of the first connection to the base (the robot starts
+at (0, 0, 0)); after a reconnect the new odometry is chained onto the last known pose.
 """
 
 from __future__ import annotations
@@ -84,7 +85,9 @@ class Daemon:
         self._scan_ready = asyncio.Event()
         self._odometry: Odometry | None = None
         self._odometry_arrival: float | None = None
-        self._last_odo_pose: Pose2D | None = None
+        self._last_odo_pose: Pose2D | None = None  # in the map frame
+        self._odo_session: P3dx | None = None
+        self._odo_offset = Pose2D()  # map frame ← the current connection's odometry frame
         self._last_replan = -math.inf
         self._last_tick: float | None = None
         self.last_command = (0.0, 0.0)
@@ -343,12 +346,22 @@ class Daemon:
         self._scan_ready.set()
 
     def _on_odometry(self, odo: Odometry) -> None:
+        device = self.base.device
+        if device is not self._odo_session:
+            # A new connection counts odometry from zero again. The robot was held still while the
+            # link was down, so its new origin is where the old session last saw it: the map frame
+            # carries on, and the map stays valid.
+            self._odo_session = device
+            if self._last_odo_pose is not None:
+                self._odo_offset = self._last_odo_pose.compose(odo.pose.inverse())
+                _log.info("odometry continues across the reconnect", at=str(self._last_odo_pose))
+        pose = self._odo_offset.compose(odo.pose)
         self._odometry = odo
         self._odometry_arrival = time.monotonic()
-        self.poses.add(odo.stamp, odo.pose)
+        self.poses.add(odo.stamp, pose)
         if self.mission is not None and self.mission.state.active and self._last_odo_pose is not None:
-            self.mission.driven_m += odo.pose.distance_to(self._last_odo_pose)
-        self._last_odo_pose = odo.pose
+            self.mission.driven_m += pose.distance_to(self._last_odo_pose)
+        self._last_odo_pose = pose
 
     # ---- control socket -----------------------------------------------------------------------------
 

@@ -25,7 +25,9 @@ from glassbot.demo import daemon_config, run_mission
 from glassbot.mapper.mapfile import load_layers, load_ros_map
 from glassbot.sim.runner import Endpoints, Simulation, SimulationThread
 from glassbot.sim.world import World
+from glassbot.types import Pose2D
 from tests.fakes.poll import eventually
+from tests.fakes.pty_faults import PtyFaultProxy
 from tests.fakes.tcp_proxy import TcpProxy
 
 pytestmark = pytest.mark.timeout(180)
@@ -37,7 +39,8 @@ MISSION_TIMEOUT_S = 120.0
 class Rig:
     sim: Simulation
     daemon: Daemon
-    proxy: TcpProxy
+    proxy: TcpProxy  # the laser's Ethernet cable
+    cable: PtyFaultProxy  # the base's serial cable
     state_dir: Path
 
     def goal(self, name: str = "destination") -> tuple[float, float]:
@@ -53,8 +56,12 @@ def _compiled() -> None:
 @contextlib.asynccontextmanager
 async def rig(tmp_path: Path, *, device_lost_timeout_s: float = 10.0) -> AsyncIterator[Rig]:
     sim = Simulation(World.load("env1"), base_pty=tmp_path / "p3dx")
-    async with SimulationThread(sim) as eps, TcpProxy(eps.lidar_host, eps.lidar_port) as proxy:
-        via_proxy = Endpoints(proxy.host, proxy.port, eps.base_url)
+    async with (
+        SimulationThread(sim) as eps,
+        TcpProxy(eps.lidar_host, eps.lidar_port) as proxy,
+        PtyFaultProxy(eps.base_url, tmp_path / "cable") as cable,
+    ):
+        via_proxy = Endpoints(proxy.host, proxy.port, str(cable.link_path))
         cfg = daemon_config(Config(), via_proxy, tmp_path, MISSION_TIMEOUT_S)
         cfg = msgspec.structs.replace(
             cfg, safety=msgspec.structs.replace(cfg.safety, device_lost_timeout_s=device_lost_timeout_s)
@@ -62,7 +69,7 @@ async def rig(tmp_path: Path, *, device_lost_timeout_s: float = 10.0) -> AsyncIt
         daemon = Daemon(cfg, state_dir=tmp_path)
         task = asyncio.create_task(daemon.run())
         try:
-            yield Rig(sim, daemon, proxy, tmp_path)
+            yield Rig(sim, daemon, proxy, cable, tmp_path)
         finally:
             daemon.stopping.set()
             await asyncio.wait_for(task, 15)
@@ -132,6 +139,32 @@ async def test_pulling_the_laser_stops_the_robot_then_the_mission_recovers(tmp_p
         assert status["mission"]["state"] == "succeeded", status["mission"]
         assert r.sim.collisions == 0
         assert r.daemon.lidar.connects >= 2
+
+
+async def test_the_base_unplugged_and_back_keeps_the_map_frame(tmp_path: Path) -> None:
+    async with rig(tmp_path) as r:
+        follow = asyncio.create_task(run_mission(r.daemon, r.goal(), MISSION_TIMEOUT_S + 30))
+        await _drive_until_moving(r)
+        await asyncio.sleep(3.0)  # well away from the map's origin
+        r.cable.unplug()
+        last = r.daemon.poses.latest()
+        assert last is not None and last[1].distance_to(Pose2D()) > 0.5
+        await eventually(lambda: r.sim.robot.v == 0.0, "the robot's watchdog stops it", within=5.0)
+        moved_meanwhile = r.sim.world.start.compose(last[1]).distance_to(r.sim.robot.true_pose)
+        r.cable.replug()
+        await eventually(lambda: r.daemon.base.connects >= 2, "the daemon reconnects", within=15.0)
+        await eventually(lambda: r.daemon.poses.latest() != last, "odometry again", within=5.0)
+        # The new connection counts odometry from zero; the daemon chains it onto the last known pose,
+        # so it believes the robot is where it last saw it, not back at the origin. (What the robot
+        # rolled on its old setpoint until its own 2 s watchdog stopped it cannot be seen by anyone.)
+        again = r.daemon.poses.latest()
+        assert again is not None
+        assert again[1].distance_to(last[1]) < 0.05
+        believed = r.sim.world.start.compose(again[1])
+        assert believed.distance_to(r.sim.robot.true_pose) < moved_meanwhile + 0.05
+        status = await follow
+        assert status["mission"]["state"] == "succeeded", status["mission"]
+        assert r.sim.collisions == 0
 
 
 async def test_a_laser_that_stays_away_fails_the_mission_clearly(tmp_path: Path) -> None:
