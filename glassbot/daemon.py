@@ -45,15 +45,17 @@ STATUS_INTERVAL_S = 0.25
 
 
 def warm_up(cfg: Config) -> None:
-    """Compile the numba kernels before the loop runs, so the first scan is not late by seconds."""
+    """Compile every numba kernel a step uses before the loop runs: compiling one inside the loop
+    (seconds on a cold cache) would leave the robot on a stale command and the map behind."""
     grid = mapper.GridSpec.around(0.0, 0.0, 6.0, 6.0, cfg.mapper.resolution_m)
     m = mapper.TransparentMapper(grid, cfg.mapper)
-    n = 1081
-    ranges = np.full(n, 2.0, dtype=np.float32)
-    scan = LaserScan(ranges, -0.75 * math.pi, math.radians(0.25), 0.0)
-    m.update(scan, Pose2D(), False)
-    m.update(scan, Pose2D(0.05, 0.0, 0.0), True)
-    planner.plan(m.classify(), (0.0, 0.0), (0.5, 0.5), grid=grid, config=cfg.planner)
+    scan = LaserScan(np.full(1081, 2.0, dtype=np.float32), -0.75 * math.pi, math.radians(0.25), 0.0)
+    for i in range(8):  # a drive past a round room: runs, candidates, Algorithm 2
+        m.update(scan, Pose2D(0.05 * i, 0.0, 0.0), i > 0)
+    classes = m.classify()
+    m.classify(out=classes)
+    p = planner.plan(classes, (0.0, 0.0), (-1.0, 0.5), grid=grid, config=cfg.planner)
+    p.blocked_by(classes, begin=0)
 
 
 class Daemon:
