@@ -96,7 +96,7 @@ async def test_mission_past_the_glass_reaches_the_goal_without_collision(tmp_pat
 async def test_a_goal_outside_the_room_fails_as_unreachable(tmp_path: Path) -> None:
     async with rig(tmp_path) as r:
         start = r.sim.world.start
-        outside = r.sim.world_to_odometry(start.x, start.y - 1.2)  # beyond the south wall
+        outside = r.sim.world_to_odometry(start.x, start.y - 2.0)  # 1.4 m beyond the south wall
         status = await run_mission(r.daemon, outside, MISSION_TIMEOUT_S + 30)
         mission = status["mission"]
         assert mission["state"] == "failed"
@@ -145,10 +145,15 @@ async def test_the_base_unplugged_and_back_keeps_the_map_frame(tmp_path: Path) -
     async with rig(tmp_path) as r:
         follow = asyncio.create_task(run_mission(r.daemon, r.goal(), MISSION_TIMEOUT_S + 30))
         await _drive_until_moving(r)
-        await asyncio.sleep(3.0)  # well away from the map's origin
+
+        def away_from_origin() -> bool:
+            latest = r.daemon.poses.latest()
+            return latest is not None and latest[1].distance_to(Pose2D()) > 0.5
+
+        await eventually(away_from_origin, "the robot is 0.5 m from where it started", within=60.0)
         r.cable.unplug()
         last = r.daemon.poses.latest()
-        assert last is not None and last[1].distance_to(Pose2D()) > 0.5
+        assert last is not None
         await eventually(lambda: r.sim.robot.v == 0.0, "the robot's watchdog stops it", within=5.0)
         moved_meanwhile = r.sim.world.start.compose(last[1]).distance_to(r.sim.robot.true_pose)
         r.cable.replug()
@@ -204,6 +209,11 @@ async def test_sigterm_during_a_mission_stops_the_robot_and_saves_the_map(tmp_pa
         notify = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)  # stands in for systemd
         notify.bind(str(tmp_path / "notify"))
         notify.setblocking(False)
+        messages: list[str] = []
+        # Read as systemd does, at once: an unread datagram socket holds only ~10 messages.
+        asyncio.get_running_loop().add_reader(
+            notify.fileno(), lambda: messages.append(notify.recv(4096).decode())
+        )
         env = {**os.environ, "NOTIFY_SOCKET": str(tmp_path / "notify"), "WATCHDOG_USEC": "1000000"}
         proc = subprocess.Popen(  # noqa: ASYNC220 (started once; its output is read in a thread)
             [sys.executable, "-m", "glassbot", "daemon", "--config", str(config_file), "--log-json"],
@@ -231,10 +241,8 @@ async def test_sigterm_during_a_mission_stops_the_robot_and_saves_the_map(tmp_pa
         assert "stopping: commanding zero velocity" in log
         classes, grid = load_ros_map(tmp_path / "map.yaml")
         assert classes.shape == grid.shape
-        messages = []
-        with contextlib.suppress(BlockingIOError):
-            while True:
-                messages.append(notify.recv(4096).decode())
+        await asyncio.sleep(0.1)
+        asyncio.get_running_loop().remove_reader(notify.fileno())
         notify.close()
         assert any("READY=1" in m for m in messages), messages
         assert "WATCHDOG=1" in messages  # pinged while scans and SIPs were fresh

@@ -68,7 +68,7 @@ async def test_goto_wait_reports_failure_with_the_reason(
             lambda: r.daemon.lidar.connected and r.daemon.base.connected, "devices up", within=30
         )
         start = r.sim.world.start
-        x, y = r.sim.world_to_odometry(start.x, start.y - 1.2)  # beyond the south wall
+        x, y = r.sim.world_to_odometry(start.x, start.y - 2.0)  # 1.4 m beyond the south wall
         code = await cli("goto", str(x), str(y), "--wait", "--socket", sock)
         captured = capsys.readouterr()
         assert code == 1
