@@ -196,7 +196,10 @@ async def test_scan_counter_gaps_are_counted(emu: Lms100Emulator) -> None:
         stats = lidar.stats
     steps = np.diff([s.scan_counter for s in scans])
     assert np.all(steps[1:] == 3)
-    assert stats.scans_missed >= 2 * 5 and stats.telegrams_missed == 0
+    # Every gap seen among these scans is counted (the first step may be shorter than 3: a scan
+    # streamed before the change can still be on its way).
+    assert stats.scans_missed >= int(np.sum(steps - 1)) >= 2 * (len(steps) - 1)
+    assert stats.telegrams_missed == 0
 
 
 async def test_a_stale_stream_is_a_clear_timeout(emu: Lms100Emulator) -> None:
