@@ -114,9 +114,10 @@ class MapperConfig(_Section, frozen=True):
     sdc_clamp_zero: bool = True
     # The run that ends with the last beam of a scan is closed as if one more beam had no echo.
     flush_last_run: bool = True
-    # Alg. 1 line 8 `P_R(t-1) != P_R(t)`: whether a turn on the spot counts as moving (Figure 18b:
-    # the map fills while the robot rotates before its first drive). Read by MotionGate.
-    moved_counts_rotation: bool = True
+    # Alg. 1 line 8 `P_R(t-1) != P_R(t)`: whether a turn on the spot counts as moving. P_R is the
+    # position (x, y) (Table 1), so by default it does not: a fast turn smears every timing error
+    # between scan and odometry across the map (docs/algorithm.md, reading 11). Read by MotionGate.
+    moved_counts_rotation: bool = False
     # Figure 9's rasterisation: "supercover" (every cell the segment crosses, 4-connected) or
     # "bresenham" (8-connected; a ray can slip diagonally between two cells of a glass surface).
     raster: Literal["supercover", "bresenham"] = "supercover"

@@ -69,7 +69,9 @@ def test_eval_figures_agree_with_maps_built_and_scored_independently(
 
     def build(recording: Any, mapper: Any) -> Any:
         m = mapper(spec, cfg.mapper)
-        gate = MotionGate(cfg.daemon.motion_threshold_m, cfg.daemon.motion_threshold_rad, True)
+        gate = MotionGate(
+            cfg.daemon.motion_threshold_m, cfg.daemon.motion_threshold_rad, cfg.mapper.moved_counts_rotation
+        )
         for i, scan in enumerate(recording.scans):
             robot = recording.trajectory.pose(i)
             m.update(scan, sensor_pose(robot, cfg.lidar.mount), gate(robot))

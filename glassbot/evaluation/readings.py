@@ -41,7 +41,7 @@ READINGS: tuple[Reading, ...] = (
     Reading("alg2_first_only", True, False, 8, "Alg. 2 visits every positive cell_L1 in turn"),
     Reading("alg2_behind_op", "subtract", "assign", 9, "Alg. 2 l.10/12 as assignments"),
     Reading("sdc_clamp_zero", True, False, 10, "SDC may go below zero"),
-    Reading("moved_counts_rotation", True, False, 11, "a turn on the spot is not a move"),
+    Reading("moved_counts_rotation", False, True, 11, "a turn on the spot is a move"),
     Reading("flush_last_run", True, False, 12, "the last run of a scan is never scored"),
     Reading("raster", "supercover", "bresenham", 13, "Bresenham (8-connected) rasterisation"),
     Reading("g_exponent", 1, 2, 15, "g(x) = x²"),
