@@ -108,6 +108,23 @@ def test_the_papers_finding_holds_in_env1_algorithm_below_raw_and_fewer_phantoms
     assert raw["phantoms"] > 0  # the raw map does show reflection noise behind the glass
 
 
+def test_sparse_reflection_noise_behind_found_glass_is_removed(capsys: pytest.CaptureFixture[str]) -> None:
+    # The calibrated laser gives a dense mirrored wall that the method keeps (docs/simulation.md, "Are
+    # the simulated ghosts too regular?"). Where reflection noise is rare and the pane is seen, as
+    # with a strongest-echo receiver and a dusty pane, Algorithm 2 must remove most of it behind the
+    # glass: the paper's finding, in one of the paper's rooms and in one of ours.
+    doc = eval_json(
+        capsys,
+        *("--world", "env2", "meeting_room", "--no-alignment"),
+        *("--laser", "echo=strongest", "--laser", "glass_backscatter=0.0005"),
+    )
+    for name in ("env2", "meeting_room"):
+        w = doc["worlds"][name]
+        assert w["raw"]["phantoms"] >= 20, name  # the raw map does show the noise
+        assert w["phantom_reduction"] >= 0.7, (name, w["phantom_reduction"])
+        assert w["algorithm"]["error_rate"] < w["raw"]["error_rate"], name
+
+
 @pytest.mark.parametrize("method", [1, 2])
 def test_the_raw_maps_eq2_stays_in_the_calibrated_band(method: int) -> None:
     # The laser model is calibrated against the raw-LRF map only (docs/simulation.md, "Calibration").
