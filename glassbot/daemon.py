@@ -64,6 +64,8 @@ class Daemon:
         mc, dc, sc = cfg.mapper, cfg.daemon, cfg.safety
         self.grid = mapper.GridSpec.around(0.0, 0.0, mc.width_m, mc.height_m, mc.resolution_m)
         self.mapper = mapper.TransparentMapper(self.grid, mc)
+        # What the laser sees under D_min, which the paper's mapper drops: the planner must know it.
+        self.near = mapper.NearRangeObstacles(self.grid, mc.d_min_m, sc.near_range_hits)
         self.classes = self.mapper.classify()
         self.motion = mapper.MotionGate(
             dc.motion_threshold_m, dc.motion_threshold_rad, mc.moved_counts_rotation
@@ -182,9 +184,13 @@ class Daemon:
             )
             return
         sensor = mapper.sensor_pose(robot, self.cfg.lidar.mount)
-        # 2. WDC/SDC update (Algorithms 1-2), then the cell classes the planner and safety read.
+        # 2. WDC/SDC update (Algorithms 1-2), then the cell classes the planner and safety read,
+        # with the close-range obstacles the paper's mapper cannot see.
         self.mapper.update(scan, sensor, self.motion(robot))
+        if self.near.update(scan, sensor):
+            _log.debug("close-range obstacle", cells=int(self.near.blocked.size))
         self.mapper.classify(out=self.classes)
+        self.near.mark(self.classes)
 
         mission = self.mission
         if mission is None or not mission.state.active:
@@ -414,6 +420,7 @@ class Daemon:
             "pose": None if pose is None else {"x": pose.x, "y": pose.y, "theta": pose.theta},
             "command": {"v": self.last_command[0], "omega": self.last_command[1]},
             "scans": self.scans,
+            "near_obstacles": int(self.near.blocked.size),
             "latency_ms": _percentiles(self.latencies),
             "lidar": self.lidar.status(),
             "base": self.base.status(),
@@ -442,6 +449,7 @@ class Daemon:
         """A snapshot of the map, written in a thread (fsync takes long enough to stall the loop)."""
         classes = self.classes.copy()
         layers = {name: np.array(layer, copy=True) for name, layer in self.mapper.layers().items()}
+        layers["near_hits"] = self.near.hits.copy()
         blocked = self.cfg.planner.candidates_blocked
         return await asyncio.to_thread(write_map, path, self.grid, classes, layers, blocked)
 

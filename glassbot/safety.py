@@ -15,13 +15,12 @@ import numpy.typing as npt
 
 from glassbot.config import Mount, SafetyConfig
 from glassbot.mapper.grid import CellClass, GridSpec
+from glassbot.mapper.near import SELF_RANGE_M
 from glassbot.types import LaserScan, Odometry, Pose2D
 
 # P3-DX footprint (ARIA p3dx.p): 425 mm wide, 210 mm from the centre to the front bumper.
 ROBOT_HALF_WIDTH_M = 0.2125
 ROBOT_FRONT_M = 0.21
-# Echoes closer than this to the sensor are the robot itself or dazzle, not an obstacle.
-SELF_RANGE_M = 0.05
 
 
 class Hold(enum.StrEnum):

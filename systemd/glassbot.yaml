@@ -28,5 +28,6 @@ follower:
   max_omega_rad_s: 0.8
 safety:
   stopping_distance_m: 0.35
+  near_range_hits: 3  # echoes under 0.5 m that make a cell an obstacle for the planner (0: off)
 daemon:
   mission_timeout_s: 600

@@ -33,6 +33,7 @@ from tests.fakes.tcp_proxy import TcpProxy
 pytestmark = pytest.mark.timeout(180)
 
 MISSION_TIMEOUT_S = 120.0
+GLASS_DOOR = Path(__file__).parent / "worlds" / "glass_door.yaml"
 
 
 @dataclass
@@ -54,8 +55,10 @@ def _compiled() -> None:
 
 
 @contextlib.asynccontextmanager
-async def rig(tmp_path: Path, *, device_lost_timeout_s: float = 10.0) -> AsyncIterator[Rig]:
-    sim = Simulation(World.load("env1"), base_pty=tmp_path / "p3dx")
+async def rig(
+    tmp_path: Path, *, device_lost_timeout_s: float = 10.0, world: str | Path = "env1"
+) -> AsyncIterator[Rig]:
+    sim = Simulation(World.load(world), base_pty=tmp_path / "p3dx")
     async with (
         SimulationThread(sim) as eps,
         TcpProxy(eps.lidar_host, eps.lidar_port) as proxy,
@@ -91,6 +94,21 @@ async def test_mission_past_the_glass_reaches_the_goal_without_collision(tmp_pat
     assert classes.shape == grid.shape
     _, layers = load_layers(tmp_path / "map.npz")
     assert layers["sdc"].max() > 0
+
+
+async def test_a_pane_first_seen_closer_than_dmin_is_driven_round(tmp_path: Path) -> None:
+    # The pane is 0.45 m ahead at the start: the paper's mapper drops every echo of it (D_min), the
+    # safety box holds the robot in front of it, and without the close-range layer the mission would
+    # stand there until its timeout.
+    async with rig(tmp_path, world=GLASS_DOOR) as r:
+        status = await run_mission(r.daemon, r.goal(), MISSION_TIMEOUT_S + 30)
+        mission = status["mission"]
+        assert mission["state"] == "succeeded", mission
+        assert r.sim.collisions == 0
+        assert r.daemon.near.blocked.size > 0
+        goal = r.sim.world.goals["destination"]
+        true = r.sim.robot.true_pose
+        assert abs(true.x - goal.x) < 0.35 and abs(true.y - goal.y) < 0.35
 
 
 async def test_a_goal_outside_the_room_fails_as_unreachable(tmp_path: Path) -> None:

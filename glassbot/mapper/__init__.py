@@ -1,10 +1,12 @@
-"""Mapping: grid geometry, the paper's WDC/SDC mapper, the raw-LRF baseline, metrics, map files."""
+"""Mapping: grid geometry, the paper's WDC/SDC mapper, close-range obstacles, the raw-LRF baseline,
+metrics, map files."""
 
 from glassbot.mapper.geometry import grid_around, sensor_pose
 from glassbot.mapper.grid import Cell, CellClass, GridSpec
 from glassbot.mapper.mapfile import load_layers, load_ros_map, save_layers, save_ros_map
 from glassbot.mapper.metrics import error_rate
 from glassbot.mapper.motion import MotionGate
+from glassbot.mapper.near import NearRangeObstacles
 from glassbot.mapper.raw import RawMapper
 from glassbot.mapper.transparent import TransparentMapper
 
@@ -13,6 +15,7 @@ __all__ = [
     "CellClass",
     "GridSpec",
     "MotionGate",
+    "NearRangeObstacles",
     "RawMapper",
     "TransparentMapper",
     "error_rate",

@@ -1,0 +1,92 @@
+"""Close-range obstacles: the echoes under D_min that the paper's mapper drops, kept for the planner.
+
+Algorithm 1 line 2 ignores every range under D_min (0.5 m, the LMS100's specified range). Near glass
+that is where the pane shows itself: its strong specular echo comes back only near normal incidence,
+so the nearest point of a pane is exactly the one the robot sees when it is closest. A pane the robot
+came to at an angle is in no SDC cell, the planner routes through it, and the safety box, which does
+read these ranges, holds the robot in front of it for ever.
+
+This layer counts the echoes between `SELF_RANGE_M` (the robot itself, dazzle) and D_min per cell,
+like the raw map does, and a cell with `min_hits` of them is an obstacle for the planner. It is not
+the paper's map: the WDC/SDC counters never see these echoes. Nothing is ever cleared, as SDC is never
+cleared: a beam that later passes the cell cannot prove it empty when the cell may be glass (the
+paper's assumption 3, a static world).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import numpy.typing as npt
+
+from glassbot.mapper.geometry import IntArray, beam_cells
+from glassbot.mapper.grid import CellClass, GridSpec
+from glassbot.types import LaserScan, Pose2D
+
+# Echoes closer than this to the sensor are the robot itself or dazzle, not an obstacle.
+SELF_RANGE_M = 0.05
+
+
+class NearRangeObstacles:
+    def __init__(self, spec: GridSpec, d_min_m: float, min_hits: int) -> None:
+        """`min_hits` echoes under `d_min_m` make a cell an obstacle; 0 turns the layer off."""
+        if min_hits < 0:
+            raise ValueError(f"min_hits must be 0 (off) or more, got {min_hits}")
+        self.spec = spec
+        self.min_hits = min_hits
+        # Echoes at D_min itself belong to the paper's mapper (Alg. 1 l.2 is inclusive).
+        self._d_max = math.nextafter(d_min_m, 0.0)
+        self._hits = np.zeros(spec.width * spec.height, dtype=np.int32)
+        self._cells: IntArray = np.full(0, -1, dtype=np.int64)
+        self._blocked: IntArray = np.zeros(0, dtype=np.int64)  # flat indices of the cells at min_hits
+        self.echoes = 0
+
+    @property
+    def hits(self) -> npt.NDArray[np.int32]:
+        return self._hits.reshape(self.spec.shape)
+
+    @property
+    def blocked(self) -> IntArray:
+        """Flat indices of the obstacle cells, in the order they became obstacles."""
+        return self._blocked.copy()
+
+    def update(self, scan: LaserScan, sensor_pose: Pose2D) -> int:
+        """Count one scan's close echoes from `sensor_pose` (robot ⊕ mount); returns the new obstacles."""
+        if self.min_hits == 0:
+            return 0
+        spec = self.spec
+        ranges = np.ascontiguousarray(scan.ranges, dtype=np.float32)
+        if ranges.shape[0] != self._cells.shape[0]:
+            self._cells = np.full(ranges.shape[0], -1, dtype=np.int64)
+        beam_cells(
+            ranges,
+            float(scan.angle_min),
+            float(scan.angle_increment),
+            float(sensor_pose.x),
+            float(sensor_pose.y),
+            float(sensor_pose.theta),
+            SELF_RANGE_M,
+            self._d_max,
+            float(spec.origin_x),
+            float(spec.origin_y),
+            float(spec.resolution),
+            spec.width,
+            spec.height,
+            self._cells,
+        )
+        cells = self._cells[self._cells >= 0]
+        if cells.size == 0:
+            return 0
+        self.echoes += int(cells.size)
+        before = self._hits[cells].copy()
+        np.add.at(self._hits, cells, 1)
+        crossed = np.unique(cells[(before < self.min_hits) & (self._hits[cells] >= self.min_hits)])
+        if crossed.size:
+            self._blocked = np.concatenate((self._blocked, crossed))
+        return int(crossed.size)
+
+    def mark(self, classes: npt.NDArray[np.int8]) -> None:
+        """Make the close-range obstacle cells OBSTACLE in a [row, col] class map (in place)."""
+        if self._blocked.size:
+            classes.reshape(-1)[self._blocked] = CellClass.OBSTACLE
