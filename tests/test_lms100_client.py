@@ -111,6 +111,30 @@ async def test_a_booting_unit_is_waited_for() -> None:
             assert len(scan.ranges) == 1081
 
 
+async def test_a_unit_without_stlms_is_waited_for_by_scdevicestate() -> None:
+    async with (
+        asyncio.timeout(10),
+        Lms100Emulator(FixedScanSource(), SimClock(), boot_delay=0.4, knows_stlms=False, **FAST) as emu,
+    ):
+        assert emu.booting
+        async with make_lidar(emu.port) as lidar:
+            assert not emu.booting
+            (scan,) = await take(lidar, 1)
+            assert len(scan.ranges) == 1081
+        async with make_lidar(emu.port, ready_timeout=0.3) as lidar:  # booted: no wait at all
+            assert len((await take(lidar, 1))[0].ranges) == 1081
+
+
+async def test_a_unit_without_stlms_that_never_gets_ready_names_scdevicestate() -> None:
+    async with (
+        asyncio.timeout(10),
+        Lms100Emulator(FixedScanSource(), SimClock(), boot_delay=1000.0, knows_stlms=False) as emu,
+    ):
+        with pytest.raises(DeviceTimeout) as info:
+            await make_lidar(emu.port, ready_timeout=0.3).connect()
+    assert "SCdevicestate not ready" in str(info.value)
+
+
 async def test_a_unit_that_never_gets_ready_times_out_clearly() -> None:
     async with asyncio.timeout(10), Lms100Emulator(FixedScanSource(), SimClock(), boot_delay=1000.0) as emu:
         with pytest.raises(DeviceTimeout) as info:

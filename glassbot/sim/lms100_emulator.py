@@ -4,6 +4,7 @@ What it models, and how a real unit behaves there (see ``shared/protocols/sick_l
 
 - **Power-on**: for ``boot_delay`` seconds the unit answers, but ``SCdevicestate`` is 0 (busy) and
   ``STlms`` 1 (initialisation); it measures and sends no scans until the boot is over.
+  ``knows_stlms=False`` plays a firmware without ``STlms`` (``sFA 3``): only ``SCdevicestate`` tells.
 - **Access levels**: ``sMN SetAccessMode <level> <hash>`` with SICK's default hashes (2 maintenance,
   3 authorized client, 4 service); a wrong hash answers 0. Writes (``sWN``) before login answer
   ``sFA A`` (write access denied), configuration methods ``sFA 1`` (method access denied).
@@ -150,6 +151,7 @@ class Lms100Emulator:
         passwords: dict[int, str] | None = None,
         start_us: int = 0,
         max_send_buffer: int = 256 * 1024,
+        knows_stlms: bool = True,
     ) -> None:
         self.source = source
         self.clock = clock if clock is not None else SimClock()
@@ -213,6 +215,8 @@ class Lms100Emulator:
             ("sEN", "LMDscandata"): self._subscribe,
             ("sRN", "LMDscandata"): self._poll_scan,
         }
+        if not knows_stlms:  # firmware without the STlms variable: only SCdevicestate tells readiness
+            del self._commands[("sRN", "STlms")]
         for name, value in self._values.items():
             self._commands[("sRN", name)] = self._value_reader(name, value)
         # Commands that need a login (access level 3 or above) on a real unit.
