@@ -1,12 +1,16 @@
-"""Suite-wide settings: asyncio debug mode, and a test fails when a callback blocks the loop."""
+"""Suite-wide settings: asyncio debug mode, a test fails when a callback blocks the loop, and log lines
+go to stderr as the CLI sends them."""
 
 from __future__ import annotations
 
 import asyncio
 import logging
+import sys
 from collections.abc import Iterator
 
 import pytest
+
+from glassbot import log
 
 # A callback that holds the loop longer than this is a bug (a blocking call inside `async def`).
 # Generous, so that a loaded 2-core CI machine does not trip it; `time.sleep(1)` still does.
@@ -18,6 +22,13 @@ def _debug_loop() -> asyncio.AbstractEventLoop:
     loop.set_debug(True)
     loop.slow_callback_duration = SLOW_CALLBACK_S
     return loop
+
+
+@pytest.fixture(autouse=True)
+def _logs_on_stderr() -> None:
+    """Unconfigured, structlog prints to stdout: a daemon running in the test's process would then
+    write its log lines into the stdout of a command the test parses (`status --json`)."""
+    log.setup("info", json=False, stream=sys.stderr)
 
 
 def pytest_asyncio_loop_factories(config: pytest.Config, item: pytest.Item) -> dict[str, object]:

@@ -5,6 +5,8 @@ from __future__ import annotations
 import asyncio
 import math
 import os
+import statistics
+import time
 import tty
 from collections.abc import AsyncIterator
 from pathlib import Path
@@ -70,6 +72,31 @@ async def test_set_velocity_drives_and_odometry_follows(emu: P3dxEmulator, port:
         truth = emu.robot.odom_pose
         assert odo.pose.x == pytest.approx(truth.x, abs=0.05) and odo.pose.x > 0.1
         assert emu.firmware.commands[Command.VEL] >= 1 and emu.firmware.commands[Command.RVEL] >= 1
+
+
+async def test_odometry_is_stamped_when_the_robot_sampled_it_not_when_its_last_byte_came(
+    emu: P3dxEmulator, port: Path
+) -> None:
+    # The emulator's pty takes a SIP's line time (47 ms for 45 bytes at 9600 baud). Turning at a
+    # constant rate, the heading a SIP reports must be the robot's heading at the SIP's stamp.
+    clock, robot = emu.clock, emu.robot
+    lags: list[float] = []
+    async with asyncio.timeout(15.0), P3dx(str(port)) as base:
+        steady = 0
+        async for odo in base.odometry():
+            await base.set_velocity(0.0, 0.5)
+            if robot.omega < 0.5 - 1e-9:
+                continue  # still accelerating
+            steady += 1
+            if steady <= 3:
+                continue  # SIPs sampled before the turn rate settled
+            at_stamp = clock.now() - (time.monotonic() - odo.stamp) * clock.rate
+            truth = robot.odom_pose.theta + robot.omega * (at_stamp - robot.t)
+            error = math.remainder(odo.pose.theta - truth, math.tau)
+            lags.append(error / (robot.omega * clock.rate))  # host seconds
+            if len(lags) == 15:
+                break
+    assert abs(statistics.median(lags)) < 0.012, lags  # not corrected: about -0.047 s
 
 
 async def test_velocity_is_clamped_to_the_configured_limits(emu: P3dxEmulator, port: Path) -> None:

@@ -213,6 +213,11 @@ class Framer:
         """Bytes are buffered that do not yet make a packet."""
         return bool(self._buf)
 
+    @property
+    def buffered(self) -> int:
+        """How many bytes are buffered that do not yet make a packet."""
+        return len(self._buf)
+
     def feed(self, data: bytes | bytearray | memoryview) -> list[bytes]:
         if data:
             self._buf += data

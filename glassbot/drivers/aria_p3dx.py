@@ -26,6 +26,12 @@ Connecting: SYNC0, SYNC1, SYNC2 with echo checks (the reply to SYNC2 names the r
 picks the odometry scale), OPEN, CONFIG (the CONFIGpac gives the SIP cycle, watchdog and limits), an
 optional HOSTBAUD switch on serial when the CONFIGpac allows it, STOP, ENABLE 1 and a check of FLAGS
 bit 0. `reset_odometry()` re-zeroes the pose on the host (see `arcos.OdometryIntegrator`).
+
+Odometry stamps: the robot samples its state when it starts sending a SIP, and on a serial line the
+last byte arrives a whole packet later (a 45-byte SIP takes 47 ms at 9600 baud: 2° of a turn at
+0.8 rad/s, 11 cm on a wall 3 m away). So a SIP is stamped at its first byte: the receipt time minus
+the line time of it and of every byte that came after it in the same read. A USB adapter's own
+latency timer (FTDI: up to 16 ms) is not known here and is not taken off.
 """
 
 from __future__ import annotations
@@ -102,7 +108,7 @@ class _Link(asyncio.Protocol):
         self.last_rx = t
         if packets or not was_partial:
             self.partial_since = t
-        self._owner._on_packets(packets, t)
+        self._owner._on_packets(packets, t, self.framer.buffered)
 
     def connection_lost(self, exc: Exception | None) -> None:
         if not self.closed.done():
@@ -113,7 +119,7 @@ class _Link(asyncio.Protocol):
         """Give up a partial packet when the line went quiet inside it, or it outlived any real packet."""
         if self.framer.partial and (now - self.last_rx > 0.1 or now - self.partial_since > max_packet_s):
             self.partial_since = now
-            self._owner._on_packets(self.framer.expire(), now)
+            self._owner._on_packets(self.framer.expire(), now, self.framer.buffered)
 
     @property
     def usable(self) -> bool:
@@ -410,17 +416,30 @@ class P3dx:
             raise DeviceLost(f"P3-DX at {self.url}: cannot open: {err}") from err
         await asyncio.sleep(0)  # let connection_made run
 
-    def _on_packets(self, packets: list[bytes], t: float) -> None:
-        for packet in packets:
+    def _on_packets(self, packets: list[bytes], t: float, tail: int = 0) -> None:
+        """`packets` framed from a read at time `t`; `tail` bytes of the read came after the last one."""
+        for packet, first_byte in zip(packets, self._first_byte_times(packets, t, tail), strict=True):
             kind = packet[3]
             if self._streaming and kind in arcos.SIP_TYPES:
-                self._on_sip(packet, t)
+                self._on_sip(packet, first_byte)
             elif kind in (arcos.PacketType.RESET_FE, arcos.PacketType.RESET_FF) and self._streaming:
                 self._fail(DeviceLost(f"P3-DX at {self.url}: the robot's microcontroller reset"))
             elif self._stage != "connected":
                 self._replies.put_nowait(packet)  # the handshake reads these
             else:
                 _log.debug("P3-DX: packet ignored", type=f"0x{kind:02X}", size=len(packet))
+
+    def _first_byte_times(self, packets: list[bytes], t: float, tail: int) -> list[float]:
+        """When each packet's first byte arrived: a read delivers its bytes at the line's pace."""
+        if self._endpoint.kind != "serial":
+            return [t] * len(packets)
+        byte_s = 10.0 / self.baud  # 8N1: a start bit, 8 data bits, a stop bit
+        after = tail
+        times = []
+        for packet in reversed(packets):
+            after += len(packet)
+            times.append(t - after * byte_s)
+        return times[::-1]
 
     def _on_sip(self, packet: bytes, t: float) -> None:
         try:

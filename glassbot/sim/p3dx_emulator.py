@@ -553,6 +553,12 @@ class P3dxEmulator:
 
     Use as ``async with P3dxEmulator(robot, clock, pty_path="/tmp/p3dx") as emu:``. `tcp_port=0`
     picks a free port (see `tcp_address`). Extra keywords go to `P3dxFirmware`.
+
+    On the pty the robot's bytes take their line time, as on the cable: a packet arrives whole once
+    its last byte would have (10 bits a byte at the robot's baud rate, in host seconds whatever the
+    clock's rate), and a packet waits for the one before it. A 45-byte SIP is in the host's hands
+    47 ms after the firmware sampled it at 9600 baud.
+    `line_time=False` delivers at once. The TCP port has no line time (MobileSim has none either).
     """
 
     def __init__(
@@ -563,6 +569,7 @@ class P3dxEmulator:
         pty_path: str | os.PathLike[str] | None = None,
         tcp_port: int | None = None,
         tcp_host: str = "127.0.0.1",
+        line_time: bool = True,
         **firmware: Any,
     ) -> None:
         if pty_path is None and tcp_port is None:
@@ -577,6 +584,9 @@ class P3dxEmulator:
         self._server: asyncio.Server | None = None
         self._tcp_links: set[_TcpLink] = set()
         self._ticker: asyncio.Task[None] | None = None
+        self.line_time = line_time
+        self._line_free_at = -math.inf  # loop time at which the pty's line has sent what it was given
+        self._on_the_line: set[asyncio.TimerHandle] = set()
 
     @property
     def pty_device(self) -> str | None:
@@ -624,6 +634,9 @@ class P3dxEmulator:
                 async with asyncio.timeout(1.0):
                     await self._server.wait_closed()
             self._server = None
+        for handle in self._on_the_line:
+            handle.cancel()
+        self._on_the_line.clear()
         if self._pty is not None:
             self._pty.close()
             self._pty = None
@@ -642,13 +655,37 @@ class P3dxEmulator:
         if not data:
             return
         if self._pty is not None:
-            self._pty.write(data)
+            self._to_pty(data)
         for link in list(self._tcp_links):
             link.write(data)
 
+    def _to_pty(self, data: bytes) -> None:
+        if not self.line_time:
+            assert self._pty is not None
+            self._pty.write(data)
+            return
+        # The cable is real, whatever the simulation's rate: line time is host time.
+        loop = asyncio.get_running_loop()
+        done = max(loop.time(), self._line_free_at) + len(data) * 10.0 / self.firmware.baud
+        self._line_free_at = done
+
+        def arrive() -> None:
+            self._on_the_line.discard(handle)
+            if self._pty is not None:
+                self._pty.write(data)
+
+        handle = loop.call_at(done, arrive)
+        self._on_the_line.add(handle)
+
     async def _tick(self) -> None:
         fw = self.firmware
+        loop = asyncio.get_running_loop()
         while True:
+            if self._pty is not None and self.line_time and (busy := self._line_free_at - loop.time()) > 0:
+                # The firmware cannot hand the UART a SIP while the last one is still going out, so
+                # it samples the next one when the line is free (only a clock rate > 2 fills a
+                # 9600-baud line; the robot's own 10 SIPs/s use half of it).
+                await asyncio.sleep(busy)
             now = self.clock.now()
             self._broadcast(fw.poll(now))
             await self.clock.sleep_until(fw.next_event(self.clock.now()))
