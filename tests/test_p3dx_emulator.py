@@ -102,8 +102,7 @@ async def test_sips_say_0x32_stopped_and_0x33_moving(client: RawPtyClient) -> No
 async def test_odometry_counters_wrap_like_the_firmware(client: RawPtyClient, emu: P3dxEmulator) -> None:
     await client.open_session()
     emu.robot.reset_odometry(Pose2D(40.0, -40.0, math.radians(179.9)))
-    client.drain()
-    sip = await client.sip()
+    sip = await client.fresh_sip()
     assert sip.xpos == 40000 & 0xFFFF  # the low 16 bits of a running count in mm (p3dx-sh)
     assert sip.ypos == -40000 & 0xFFFF
     assert -2048 <= sip.thpos <= 2047 and abs(sip.thpos) > 2040
@@ -113,9 +112,7 @@ async def test_seto_zeroes_the_counters(client: RawPtyClient, emu: P3dxEmulator)
     await client.open_session()
     emu.robot.reset_odometry(Pose2D(1.5, 2.5, 1.0))
     client.send(Command.SETO)
-    await asyncio.sleep(0.01)
-    client.drain()
-    sip = await client.sip()
+    sip = await client.fresh_sip()
     assert (sip.xpos, sip.ypos, sip.thpos) == (0, 0, 0)
 
 
@@ -138,6 +135,7 @@ async def test_stop_brakes_and_e_stop_stops_at_once(client: RawPtyClient, emu: P
     await client.open_session()
     client.send(Command.VEL, 500)
     await eventually(lambda: emu.robot.v > 0.4, "the robot speeds up", tick=lambda: client.send(0))
+    client.drain()  # SIPs of the speed-up, still queued (the first may predate the VEL)
     client.send(Command.STOP)
     speeds = []
     async with asyncio.timeout(5.0):
@@ -147,7 +145,7 @@ async def test_stop_brakes_and_e_stop_stops_at_once(client: RawPtyClient, emu: P
             speeds.append((sip.left_vel + sip.right_vel) / 2)
             if not sip.moving:
                 break
-    assert sum(1 for s in speeds if 0 < s < 400) >= 3  # braking at 0.6 m/s² takes several SIP cycles
+    assert sum(1 for s in speeds if 0 < s < 400) >= 3, speeds  # braking at 0.6 m/s² takes several SIP cycles
     client.send(Command.VEL, 500)
     await eventually(lambda: emu.robot.v > 0.4, "the robot speeds up", tick=lambda: client.send(0))
     client.send(Command.E_STOP)
@@ -184,15 +182,13 @@ async def test_sonar_readings_ride_on_the_sip(client: RawPtyClient) -> None:
     assert len(discs) >= 10  # one disc every 40 ms, in order, wrapping after 15
     assert all((b - a) % 16 == 1 for a, b in itertools.pairwise(discs))
     client.send(Command.SONAR, 0)
-    await asyncio.sleep(0.1)
-    client.drain()
-    assert (await client.sip()).sonars == ()
+    assert (await client.fresh_sip()).sonars == ()
 
 
 async def test_close_ends_the_session(client: RawPtyClient, emu: P3dxEmulator) -> None:
     await client.open_session()
     client.send(Command.CLOSE)
-    await asyncio.sleep(0.05)
+    await asyncio.sleep(0.3)  # what was already on the line (a packet takes its line time) arrives
     client.drain()
     assert await client.nothing_for(0.3)
     assert emu.firmware.state is State.WAIT and not emu.firmware.motors_enabled
@@ -212,9 +208,7 @@ async def test_the_stop_button_cuts_the_motors(client: RawPtyClient, emu: P3dxEm
     await client.open_session()
     emu.firmware.press_stop_button()
     client.send(Command.ENABLE, 1)
-    await asyncio.sleep(0.05)
-    client.drain()
-    sip = await client.sip()
+    sip = await client.fresh_sip()
     assert not sip.motors_enabled and sip.estop_pressed
 
 
@@ -252,7 +246,7 @@ async def test_a_wrong_line_rate_garbles_both_ways_and_hostbaud_switches(
     client.set_baud(9600)
     await client.open_session()
     client.send(Command.HOSTBAUD, 2)
-    await asyncio.sleep(0.05)
+    await asyncio.sleep(0.3)  # the last SIPs at 9600 (still on the line) arrive
     client.drain()
     bad_before = client.framer.dropped + client.framer.garbage_bytes
     assert await client.nothing_for(0.3)  # the robot now talks at 38400: garbage at 9600

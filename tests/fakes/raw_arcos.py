@@ -96,6 +96,13 @@ class RawPtyClient:
     async def sip(self, within: float = 1.0) -> arcos.Sip:
         return arcos.parse_sip(await self.packet(within, set(arcos.SIP_TYPES)))
 
+    async def fresh_sip(self, within: float = 1.0) -> arcos.Sip:
+        """A SIP the robot sampled after this call: the ones queued here or still on the line (a
+        packet takes its line time, 10 bits a byte) were sampled before, and are dropped."""
+        await asyncio.sleep(arcos.MAX_PACKET * 10 / self.baud)
+        self.drain()
+        return await self.sip(within)
+
     async def sync(self) -> arcos.RobotIdentity:
         """SYNC0, SYNC1, SYNC2 with strict echo checks."""
         for n in (arcos.SYNC0, arcos.SYNC1):
