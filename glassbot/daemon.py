@@ -292,9 +292,10 @@ class Daemon:
 
     def _obstacle_ahead(self, scan: LaserScan, pose: Pose2D, v: float) -> safety.Hold | None:
         sc = self.cfg.safety
-        if safety.beam_ahead(sc, scan, self.cfg.lidar.mount, v):
+        reach = self.follower.distance_to_target(pose)  # the robot turns (or stops) there
+        if safety.beam_ahead(sc, scan, self.cfg.lidar.mount, v, reach=reach):
             return safety.Hold.OBSTACLE_AHEAD
-        if safety.mapped_obstacle_ahead(sc, self.classes, self.grid, pose, v):
+        if safety.mapped_obstacle_ahead(sc, self.classes, self.grid, pose, v, reach=reach):
             return safety.Hold.MAPPED_OBSTACLE_AHEAD
         return None
 

@@ -52,6 +52,13 @@ class Follower:
             total += math.hypot(bx - ax, by - ay)
         return total
 
+    def distance_to_target(self, pose: Pose2D) -> float:
+        """How far the waypoint the robot drives to now is (inf without a path)."""
+        if self._index >= len(self._waypoints):
+            return math.inf
+        tx, ty = self._waypoints[self._index]
+        return math.hypot(tx - pose.x, ty - pose.y)
+
     def reset_motion(self) -> None:
         """The robot was stopped by someone else (safety): ramp up again from rest."""
         self._v = 0.0

@@ -65,14 +65,23 @@ def base_fault(odo: Odometry) -> Hold | None:
     return None
 
 
-def _stopping_box(cfg: SafetyConfig, v: float) -> tuple[float, float]:
-    """The box ahead of the robot (robot frame) that must be clear to drive forward at speed v."""
+def _stopping_box(cfg: SafetyConfig, v: float, reach: float) -> tuple[float, float]:
+    """The box ahead of the robot (robot frame) that must be clear to drive forward at speed v.
+
+    `reach` is how far the robot's centre goes on this heading before it turns: the distance to the
+    waypoint it drives to. The box ends that far ahead (plus the braking distance) when that is
+    nearer than the stopping distance: a wall beyond a corner of the path is not in the robot's way,
+    and a box through it would hold the robot short of the corner for ever (the planner keeps the
+    path only radius + margin, 0.38 m, from obstacles; the box reaches 0.56 m).
+    """
     # As wide as the robot: the planner keeps its path clear of obstacles by the robot's radius plus a
     # margin, so an obstacle beside the path is never inside this box, one ahead always is.
-    return ROBOT_FRONT_M + cfg.stopping_distance_m + 0.5 * v * v, ROBOT_HALF_WIDTH_M
+    return ROBOT_FRONT_M + min(cfg.stopping_distance_m, max(0.0, reach)) + 0.5 * v * v, ROBOT_HALF_WIDTH_M
 
 
-def beam_ahead(cfg: SafetyConfig, scan: LaserScan, mount: Mount, v: float) -> bool:
+def beam_ahead(
+    cfg: SafetyConfig, scan: LaserScan, mount: Mount, v: float, *, reach: float = math.inf
+) -> bool:
     """A raw echo inside the stopping box ahead (checked only when driving forward)."""
     if v <= 0.0:
         return False
@@ -81,18 +90,24 @@ def beam_ahead(cfg: SafetyConfig, scan: LaserScan, mount: Mount, v: float) -> bo
     valid = r > SELF_RANGE_M
     x = mount.x + r * np.cos(a)
     y = mount.y + r * np.sin(a)
-    depth, half = _stopping_box(cfg, v)
+    depth, half = _stopping_box(cfg, v, reach)
     inside = valid & (x > 0.0) & (x < depth) & (np.abs(y) < half)
     return bool(inside.any())
 
 
 def mapped_obstacle_ahead(
-    cfg: SafetyConfig, classes: npt.NDArray[np.int8], grid: GridSpec, pose: Pose2D, v: float
+    cfg: SafetyConfig,
+    classes: npt.NDArray[np.int8],
+    grid: GridSpec,
+    pose: Pose2D,
+    v: float,
+    *,
+    reach: float = math.inf,
 ) -> bool:
     """An OBSTACLE cell of the map inside the stopping box (glass the laser no longer sees)."""
     if v <= 0.0:
         return False
-    depth, half = _stopping_box(cfg, v)
+    depth, half = _stopping_box(cfg, v, reach)
     step = grid.resolution / 2.0
     c, s = math.cos(pose.theta), math.sin(pose.theta)
     xs = np.arange(0.0, depth + 1e-9, step)

@@ -61,3 +61,20 @@ def test_mapped_obstacle_ahead() -> None:
     classes[r, c] = CellClass.OBSTACLE
     assert safety.mapped_obstacle_ahead(CFG, classes, grid, Pose2D(0, 0, 0), 0.3)
     assert not safety.mapped_obstacle_ahead(CFG, classes, grid, Pose2D(0, 0, math.pi), 0.3)
+
+
+def test_the_box_ends_where_the_robot_turns() -> None:
+    # A wall 0.45 m ahead, inside the stopping distance: it holds the robot driving on, but not one
+    # whose waypoint (where it turns) is 0.1 m ahead, with the wall 0.35 m beyond it.
+    mount = Mount(x=0.0)
+    wall = np.full(1081, 5.0)
+    wall[530:551] = 0.45
+    assert safety.beam_ahead(CFG, _scan(wall), mount, 0.1)
+    assert safety.beam_ahead(CFG, _scan(wall), mount, 0.1, reach=1.0)
+    assert not safety.beam_ahead(CFG, _scan(wall), mount, 0.1, reach=0.1)
+    grid = GridSpec(0.15, 40, 40, -3.0, -3.0)
+    classes = np.full(grid.shape, CellClass.FREE, dtype=np.int8)
+    r, c = grid.world_to_cell(0.5, 0.0)
+    classes[r, c] = CellClass.OBSTACLE  # the cell spans 0.45-0.60 m
+    assert safety.mapped_obstacle_ahead(CFG, classes, grid, Pose2D(0, 0, 0), 0.1, reach=1.0)
+    assert not safety.mapped_obstacle_ahead(CFG, classes, grid, Pose2D(0, 0, 0), 0.1, reach=0.1)
