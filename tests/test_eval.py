@@ -125,6 +125,21 @@ def test_sparse_reflection_noise_behind_found_glass_is_removed(capsys: pytest.Ca
         assert w["algorithm"]["error_rate"] < w["raw"]["error_rate"], name
 
 
+def test_mapping_from_noisy_odometry_blurs_the_maps_not_the_baseline(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    exact = eval_json(capsys, "--world", "env1", "--method", "2", "--no-alignment")
+    noisy = eval_json(
+        capsys, "--world", "env1", "--method", "2", "--no-alignment", "--odometry", "0.01", "0.03", "0.01"
+    )
+    assert noisy["settings"]["odometry"] == {"trans": 0.01, "rot": 0.03, "drift": 0.01}
+    e, n = exact["worlds"]["env1"], noisy["worlds"]["env1"]
+    assert n["baseline"] == e["baseline"]  # the "most optimized" map: true poses
+    assert n["raw"]["error_rate"] > e["raw"]["error_rate"] + 2.0  # a turn in place smears every wall
+    assert main(["eval", "--odometry", "0.01", "-1", "0"]) == 2
+    assert "at least 0" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize("method", [1, 2])
 def test_the_raw_maps_eq2_stays_in_the_calibrated_band(method: int) -> None:
     # The laser model is calibrated against the raw-LRF map only (docs/simulation.md, "Calibration").

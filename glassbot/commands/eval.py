@@ -21,6 +21,7 @@ from glassbot.evaluation.evaluate import EvalSettings
 from glassbot.evaluation.run import evaluate
 from glassbot.sim.laser import LaserParams
 from glassbot.sim.render import RenderError
+from glassbot.sim.robot import OdometryNoise
 from glassbot.sim.world import World, WorldError
 
 PAPER_WORLDS = ("env1", "env2", "env3")
@@ -62,6 +63,14 @@ def register(sub: Any, common: argparse.ArgumentParser) -> None:
         help="change a laser-model parameter (glassbot.sim.laser.LaserParams), e.g. echo=strongest; "
         "the calibrated defaults are documented in docs/simulation.md",
     )
+    p.add_argument(
+        "--odometry",
+        nargs=3,
+        type=float,
+        metavar=("TRANS", "ROT", "DRIFT"),
+        help="build the raw and the algorithm's maps from odometry with this error (m/√m along the "
+        "path, rad/√rad per turn, rad/√m of heading drift), as the paper's robot did; default: true poses",
+    )
     p.set_defaults(func=run)
 
 
@@ -95,12 +104,17 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as err:
         print(f"error: --laser: {err}", file=sys.stderr)
         return 2
+    odometry = OdometryNoise(*args.odometry) if args.odometry else OdometryNoise()
+    if min(odometry.trans, odometry.rot, odometry.drift) < 0:
+        print("error: --odometry: the errors are standard deviations, at least 0", file=sys.stderr)
+        return 2
     settings = EvalSettings(
         seed=cfg.sim.seed if args.seed is None else args.seed,
         method=args.method,
         threshold=args.threshold,
         baseline_threshold=args.baseline_threshold,
         laser=laser,
+        odometry=odometry,
         config=cfg,
     )
     try:

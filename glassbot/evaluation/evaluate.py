@@ -24,6 +24,7 @@ the grid; the rates are computed over the cells that overlap the bounding box (`
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -39,6 +40,7 @@ from glassbot.mapper.grid import GridSpec
 from glassbot.mapper.raw import RawMapper
 from glassbot.mapper.transparent import TransparentMapper
 from glassbot.sim.laser import LaserParams
+from glassbot.sim.robot import OdometryNoise
 from glassbot.sim.world import Raster, World, WorldError
 
 # Table 3 of the paper: error rate (%) against the baseline, "using only data from LRF" and "using
@@ -74,6 +76,9 @@ class EvalSettings:
     sweep: tuple[float, ...] = DEFAULT_SWEEP
     baseline_sweep: tuple[float, ...] = DEFAULT_BASELINE_SWEEP
     laser: LaserParams = field(default_factory=LaserParams)
+    # Odometry error of the poses the raw and the algorithm's maps are built from (zero: true poses).
+    # The baseline is always built from true poses: the paper's "most optimized" map.
+    odometry: OdometryNoise = field(default_factory=OdometryNoise)
     config: Config = field(default_factory=Config)
 
     def __post_init__(self) -> None:
@@ -164,18 +169,17 @@ def simulate_world(world: World, settings: EvalSettings) -> WorldRuns:
     """Drive the world and its opaque twin along the same trajectory with the same laser."""
     cfg = settings.config
     drive = method_drive(world, settings.method)
-    rate = float(cfg.lidar.scan_frequency_hz)
-    mount = cfg.lidar.mount
-    glass = record_drive(world, drive, seed=settings.seed, laser=settings.laser, mount=mount, rate_hz=rate)
-    opaque = record_drive(
-        world.with_glass_opaque(),
-        drive,
+    scan = functools.partial(
+        record_drive,
+        drive=drive,
         seed=settings.seed,
         laser=settings.laser,
-        mount=mount,
-        rate_hz=rate,
-        trajectory=glass.trajectory,
+        mount=cfg.lidar.mount,
+        rate_hz=float(cfg.lidar.scan_frequency_hz),
     )
+    glass = scan(world, odometry=settings.odometry)
+    # The baseline, "the most optimized" map: the same drive, placed at the true poses.
+    opaque = scan(world.with_glass_opaque(), trajectory=glass.trajectory)
     return WorldRuns(world, settings.method, drive, glass, opaque)
 
 

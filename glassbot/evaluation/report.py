@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from typing import Any
@@ -57,6 +58,7 @@ def as_json(
             "baseline_threshold": settings.baseline_threshold,
             "resolution_m": settings.config.mapper.resolution_m,
             "laser": msgspec.to_builtins(settings.laser),
+            "odometry": dataclasses.asdict(settings.odometry),
         },
         "definitions": definitions(settings),
         "paper_table3": {k: {"raw": v[0], "algorithm": v[1]} for k, v in PAPER_TABLE3.items()},
@@ -76,6 +78,16 @@ def _pct(v: float) -> str:
     return "—" if not math.isfinite(v) else f"{100 * v:.0f} %"
 
 
+def odometry_text(settings: EvalSettings) -> str:
+    o = settings.odometry
+    if o.zero:
+        return "true (exact odometry); the baseline from true poses too"
+    return (
+        f"odometry with trans={o.trans:g} m/√m, rot={o.rot:g} rad/√rad, drift={o.drift:g} rad/√m "
+        "for the raw and the algorithm's maps; the baseline from true poses (the 'most optimized' map)"
+    )
+
+
 def header(settings: EvalSettings) -> str:
     p = settings.laser
     d = definitions(settings)
@@ -86,6 +98,7 @@ def header(settings: EvalSettings) -> str:
             f"laser model: echo={p.echo}, glass_backscatter={p.glass_backscatter:g}, "
             f"specular_spread_deg={p.specular_spread_deg:g}, fading_shape={p.fading_shape} "
             "(docs/simulation.md)",
+            f"poses: {odometry_text(settings)}",
             f"Eq. 2: {d['binarisation']}; cells of each world's bounding box at "
             f"{settings.config.mapper.resolution_m * 100:g} cm",
             f"baseline 'paper': {d['baseline']}",

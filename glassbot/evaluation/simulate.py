@@ -3,12 +3,15 @@
 No device in the loop: the drive's true poses are sampled at the laser's scan rate, one sweep is cast
 from each (sensor pose = robot pose ⊕ the lidar mount of the config), and the resulting `LaserScan`s
 are kept, so that several mappers (raw, algorithm, each reading of the pseudo-code) can be fed the
-very same scans. The robot's pose is its true pose: the simulated odometry is exact here, which is
-the mapper's best case, not the paper's robot's.
+very same scans. The mappers place the scans at the robot's true pose by default: exact odometry, the
+mapper's best case, not the paper's robot's. With an `OdometryNoise` they place them where noisy
+odometry says the robot was (the sweep itself is still cast from the true pose).
 """
 
 from __future__ import annotations
 
+import math
+import random
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Protocol, TypeVar
@@ -21,6 +24,7 @@ from glassbot.mapper.grid import GridSpec
 from glassbot.mapper.motion import MotionGate
 from glassbot.sim.drives import Trajectory
 from glassbot.sim.laser import LMS100_ANGLE_INCREMENT, LMS100_ANGLE_MIN, LaserModel, LaserParams
+from glassbot.sim.robot import OdometryNoise, odometry_step
 from glassbot.sim.world import World
 from glassbot.types import LaserScan, Pose2D
 
@@ -41,8 +45,8 @@ class Recording:
     world: str
     drive: str
     trajectory: Trajectory
-    robot: tuple[Pose2D, ...]  # true robot pose of each scan (what exact odometry reports)
-    sensor: tuple[Pose2D, ...]  # the laser's pose: robot ⊕ mount
+    robot: tuple[Pose2D, ...]  # the robot's pose of each scan as odometry reports it (true if exact)
+    sensor: tuple[Pose2D, ...]  # where the mappers put the laser: robot ⊕ mount
     scans: tuple[LaserScan, ...]
     phantom_echoes: int  # reported echoes that came from a reflected path (the laser model knows)
     echoes: int  # reported echoes in all
@@ -63,26 +67,30 @@ def record_drive(
     mount: Mount,
     rate_hz: float,
     trajectory: Trajectory | None = None,
+    odometry: OdometryNoise | None = None,
 ) -> Recording:
     """Scan `world` along its drive `drive` (or along `trajectory`, e.g. another world's same drive).
 
     The laser is seeded by `seed` alone, so the same seed gives the same device (the same per-run
-    bias) in every world: the glass room and its opaque twin are measured by one laser.
+    bias) in every world: the glass room and its opaque twin are measured by one laser. `odometry`
+    (seeded by `seed` too) makes the recorded poses odometry's instead of the true ones.
     """
     traj = trajectory if trajectory is not None else world.trajectory(drive, rate_hz)
     model = LaserModel(np.random.default_rng(seed), laser)
+    believed = odometry_track(traj, odometry, seed) if odometry is not None and not odometry.zero else None
     robots: list[Pose2D] = []
     sensors: list[Pose2D] = []
     scans: list[LaserScan] = []
     phantoms = echoes = 0
     for i in range(len(traj)):
         robot = traj.pose(i)
-        sensor = sensor_pose(robot, mount)
-        result = model.scan(world, sensor)
+        result = model.scan(world, sensor_pose(robot, mount))
         phantoms += int(np.count_nonzero(result.echo == 4))  # Echo.PHANTOM
         echoes += int(np.count_nonzero(result.ranges > 0))
+        if believed is not None:
+            robot = believed[i]
         robots.append(robot)
-        sensors.append(sensor)
+        sensors.append(sensor_pose(robot, mount))
         scans.append(
             LaserScan(
                 ranges=result.ranges,
@@ -96,6 +104,20 @@ def record_drive(
             )
         )
     return Recording(world.name, drive, traj, tuple(robots), tuple(sensors), tuple(scans), phantoms, echoes)
+
+
+def odometry_track(traj: Trajectory, noise: OdometryNoise, seed: int) -> list[Pose2D]:
+    """Where odometry with error `noise` puts the robot at each pose of `traj`: the true motion from
+    pose to pose, as the wheels measured it, integrated from the true start."""
+    rng = random.Random(seed)
+    pose = traj.pose(0)
+    out = [pose]
+    for i in range(1, len(traj)):
+        step = traj.pose(i - 1).inverse().compose(traj.pose(i))  # in the robot's frame
+        d = math.copysign(math.hypot(step.x, step.y), step.x)
+        pose = odometry_step(pose, d, step.theta, noise, rng)
+        out.append(pose)
+    return out
 
 
 def build_map(

@@ -86,6 +86,17 @@ def _arc(pose: Pose2D, d: float, dtheta: float) -> Pose2D:
     )
 
 
+def odometry_step(pose: Pose2D, d: float, dtheta: float, noise: OdometryNoise, rng: random.Random) -> Pose2D:
+    """Odometry's pose after the wheels moved `d` metres along an arc turning by `dtheta`, with the
+    error `noise` (`OdometryNoise`) drawn from `rng`."""
+    if not noise.zero:
+        g = rng.gauss
+        ad, ath = abs(d), abs(dtheta)
+        d += noise.trans * math.sqrt(ad) * g(0.0, 1.0)
+        dtheta += noise.rot * math.sqrt(ath) * g(0.0, 1.0) + noise.drift * math.sqrt(ad) * g(0.0, 1.0)
+    return _arc(pose, d, dtheta)
+
+
 class SimRobot:
     """A differential-drive robot with a true pose and its own (optionally noisy) odometry."""
 
@@ -209,10 +220,4 @@ class SimRobot:
         self.bumped_rear = self._contact < 0
 
     def _integrate_odometry(self, d: float, dth: float) -> None:
-        nz = self.noise
-        if not nz.zero:
-            g = self._rng.gauss
-            ad, ath = abs(d), abs(dth)
-            d += nz.trans * math.sqrt(ad) * g(0.0, 1.0)
-            dth += nz.rot * math.sqrt(ath) * g(0.0, 1.0) + nz.drift * math.sqrt(ad) * g(0.0, 1.0)
-        self.odom_pose = _arc(self.odom_pose, d, dth)
+        self.odom_pose = odometry_step(self.odom_pose, d, dth, self.noise, self._rng)
