@@ -172,8 +172,9 @@ class SafetyConfig(_Section, frozen=True):
     reconnect_max_s: Positive = 10.0
     # A mission fails when a device stays unreachable this long (the robot is held still meanwhile).
     device_lost_timeout_s: Positive = 10.0
-    # Echoes under mapper.d_min_m (which the paper's mapper drops) that make a cell an obstacle for the
-    # planner: a pane is seen best where it is nearest (glassbot/mapper/near.py). 0 turns it off.
+    # Echoes under mapper.d_min_m (which the paper's mapper drops) or inside the stopping distance that
+    # make a cell an obstacle for the planner: a pane is seen best where it is nearest
+    # (glassbot/mapper/near.py). 0 turns it off.
     near_range_hits: Annotated[int, msgspec.Meta(ge=0)] = 3
 
 

@@ -64,8 +64,10 @@ class Daemon:
         mc, dc, sc = cfg.mapper, cfg.daemon, cfg.safety
         self.grid = mapper.GridSpec.around(0.0, 0.0, mc.width_m, mc.height_m, mc.resolution_m)
         self.mapper = mapper.TransparentMapper(self.grid, mc)
-        # What the laser sees under D_min, which the paper's mapper drops: the planner must know it.
-        self.near = mapper.NearRangeObstacles(self.grid, mc.d_min_m, sc.near_range_hits)
+        # What the laser sees under D_min, which the paper's mapper drops, and what the safety box sees
+        # while the robot stands (when the paper's mapper maps nothing): the planner must know it.
+        near_m = max(mc.d_min_m, safety.ROBOT_FRONT_M + sc.stopping_distance_m)
+        self.near = mapper.NearRangeObstacles(self.grid, near_m, sc.near_range_hits)
         self.classes = self.mapper.classify()
         self.motion = mapper.MotionGate(
             dc.motion_threshold_m, dc.motion_threshold_rad, mc.moved_counts_rotation
@@ -93,6 +95,9 @@ class Daemon:
         self._odo_session: P3dx | None = None
         self._odo_offset = Pose2D()  # map frame ← the current connection's odometry frame
         self._last_replan = -math.inf
+        # The safety box held the robot: plan again from where it stands (at most every
+        # REPLAN_MIN_INTERVAL_S), even when the old path is not blocked by the planner's rule.
+        self._replan_now = False
         self._last_tick: float | None = None
         self.last_command = (0.0, 0.0)
         self._commanded_at = 0.0
@@ -224,7 +229,7 @@ class Daemon:
             if ahead is not None:
                 # Turning in place moves no part of the footprint forward: keep the follower's turn.
                 self.follower.reset_motion()
-                self._last_replan = -math.inf  # look for a way around on the next scan
+                self._replan_now = True  # look for a way around from here
                 if ahead != self.hold:
                     _log.warning("obstacle ahead: not driving forward", reason=str(ahead))
                 await self._command(0.0, cmd.omega, hold=ahead)
@@ -243,6 +248,8 @@ class Daemon:
             return True
         if time.monotonic() - self._last_replan < REPLAN_MIN_INTERVAL_S:
             return False
+        if self._replan_now:
+            return True
         progress, off_path = self._progress(pose)
         return off_path > OFF_PATH_M or self.plan.blocked_by(self.classes, begin=progress)
 
@@ -258,6 +265,7 @@ class Daemon:
         mission = self.mission
         assert mission is not None
         self._last_replan = time.monotonic()
+        self._replan_now = False
         mission.state = MissionState.PLANNING
         try:
             new = planner.plan(

@@ -6,8 +6,11 @@ so the nearest point of a pane is exactly the one the robot sees when it is clos
 came to at an angle is in no SDC cell, the planner routes through it, and the safety box, which does
 read these ranges, holds the robot in front of it for ever.
 
-This layer counts the echoes between `SELF_RANGE_M` (the robot itself, dazzle) and D_min per cell,
-like the raw map does, and a cell with `min_hits` of them is an obstacle for the planner. It is not
+This layer counts the echoes between `SELF_RANGE_M` (the robot itself, dazzle) and `max_range_m` per
+cell, like the raw map does, and a cell with `min_hits` of them is an obstacle for the planner. The
+daemon sets `max_range_m` to D_min or the depth of the safety's stopping box, whichever is farther:
+what holds the robot must be in the planner's map, and a standing robot maps nothing with the paper's
+mapper (Alg. 1 l.8). It is not
 the paper's map: the WDC/SDC counters never see these echoes. Nothing is ever cleared, as SDC is never
 cleared: a beam that later passes the cell cannot prove it empty when the cell may be glass (the
 paper's assumption 3, a static world).
@@ -29,14 +32,13 @@ SELF_RANGE_M = 0.05
 
 
 class NearRangeObstacles:
-    def __init__(self, spec: GridSpec, d_min_m: float, min_hits: int) -> None:
-        """`min_hits` echoes under `d_min_m` make a cell an obstacle; 0 turns the layer off."""
+    def __init__(self, spec: GridSpec, max_range_m: float, min_hits: int) -> None:
+        """`min_hits` echoes under `max_range_m` make a cell an obstacle; 0 turns the layer off."""
         if min_hits < 0:
             raise ValueError(f"min_hits must be 0 (off) or more, got {min_hits}")
         self.spec = spec
         self.min_hits = min_hits
-        # Echoes at D_min itself belong to the paper's mapper (Alg. 1 l.2 is inclusive).
-        self._d_max = math.nextafter(d_min_m, 0.0)
+        self._d_max = math.nextafter(max_range_m, 0.0)  # under, not at: Alg. 1 l.2's D_min is inclusive
         self._hits = np.zeros(spec.width * spec.height, dtype=np.int32)
         self._cells: IntArray = np.full(0, -1, dtype=np.int64)
         self._blocked: IntArray = np.zeros(0, dtype=np.int64)  # flat indices of the cells at min_hits
