@@ -20,9 +20,18 @@ import numpy.typing as npt
 
 from glassbot.config import Config
 from glassbot.evaluation.evaluate import EvalSettings, eval_grid, evaluate_world
-from glassbot.mapper.geometry import beam_cells
-from glassbot.sim.laser import Echo, LaserModel, LaserParams, lms100_angles, sensor_pose
+from glassbot.mapper.geometry import scan_cells
+from glassbot.sim.laser import (
+    LMS100_ANGLE_INCREMENT,
+    LMS100_ANGLE_MIN,
+    LMS100_BEAMS,
+    Echo,
+    LaserModel,
+    LaserParams,
+    sensor_pose,
+)
 from glassbot.sim.world import World
+from glassbot.types import LaserScan
 
 CONFIGS: tuple[tuple[str, LaserParams], ...] = (
     ("calibrated (first echo, clean pane, k=1)", LaserParams()),
@@ -47,30 +56,16 @@ def runs_of(cells: npt.NDArray[np.int64], echo: npt.NDArray[np.int8]) -> list[tu
 
 def collect(world: World, params: LaserParams, seed: int = 0) -> dict[int, list[int]]:
     cfg = Config()
-    spec = eval_grid(world, cfg.mapper.resolution_m)
+    mc = cfg.mapper
+    spec = eval_grid(world, mc.resolution_m)
     model = LaserModel(np.random.default_rng(seed), params)
-    angles = lms100_angles()
-    cells = np.empty(len(angles), dtype=np.int64)
+    cells = np.empty(LMS100_BEAMS, dtype=np.int64)
     lengths: dict[int, list[int]] = {int(k): [] for k in Echo}
     for pose in world.trajectory("method1").poses():
         sensor = sensor_pose(pose, cfg.lidar.mount)
         scan = model.scan(world, sensor)
-        beam_cells(
-            scan.ranges,
-            float(angles[0]),
-            float(angles[1] - angles[0]),
-            sensor.x,
-            sensor.y,
-            sensor.theta,
-            cfg.mapper.d_min_m,
-            cfg.mapper.d_max_m,
-            spec.origin_x,
-            spec.origin_y,
-            spec.resolution,
-            spec.width,
-            spec.height,
-            cells,
-        )
+        beams = LaserScan(scan.ranges, LMS100_ANGLE_MIN, LMS100_ANGLE_INCREMENT, 0.0)
+        scan_cells(scan.ranges, beams, sensor, mc.d_min_m, mc.d_max_m, spec=spec, out=cells)
         for length, kind in runs_of(cells, scan.echo):
             lengths[kind].append(length)
     return lengths

@@ -195,12 +195,14 @@ def scan_cells(
     ranges: npt.NDArray[np.float32],
     scan: LaserScan,
     sensor: Pose2D,
-    cfg: MapperConfig,
+    d_min: float,
+    d_max: float,
     *,
     spec: GridSpec,
     out: IntArray,
 ) -> tuple[int, int]:
-    """`beam_cells` for one scan from the laser's pose: (beams out of range, beams off the grid)."""
+    """`beam_cells` for one scan from the laser's pose, keeping ranges in [d_min, d_max]:
+    (beams out of range, beams off the grid)."""
     return beam_cells(
         ranges,
         float(scan.angle_min),
@@ -208,8 +210,8 @@ def scan_cells(
         float(sensor.x),
         float(sensor.y),
         float(sensor.theta),
-        float(cfg.d_min_m),
-        float(cfg.d_max_m),
+        float(d_min),
+        float(d_max),
         float(spec.origin_x),
         float(spec.origin_y),
         float(spec.resolution),

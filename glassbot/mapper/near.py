@@ -10,10 +10,9 @@ This layer counts the echoes between `SELF_RANGE_M` (the robot itself, dazzle) a
 cell, like the raw map does, and a cell with `min_hits` of them is an obstacle for the planner. The
 daemon sets `max_range_m` to D_min or the depth of the safety's stopping box, whichever is farther:
 what holds the robot must be in the planner's map, and a standing robot maps nothing with the paper's
-mapper (Alg. 1 l.8). It is not
-the paper's map: the WDC/SDC counters never see these echoes. Nothing is ever cleared, as SDC is never
-cleared: a beam that later passes the cell cannot prove it empty when the cell may be glass (the
-paper's assumption 3, a static world).
+mapper (Alg. 1 l.8). It is not the paper's map: the WDC/SDC counters never see these echoes. Nothing
+is ever cleared, as SDC is never cleared: a beam that later passes the cell cannot prove it empty when
+the cell may be glass (the paper's assumption 3, a static world).
 """
 
 from __future__ import annotations
@@ -23,7 +22,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from glassbot.mapper.geometry import IntArray, beam_cells
+from glassbot.mapper.geometry import IntArray, scan_cells
 from glassbot.mapper.grid import CellClass, GridSpec
 from glassbot.types import LaserScan, Pose2D
 
@@ -42,7 +41,6 @@ class NearRangeObstacles:
         self._hits = np.zeros(spec.width * spec.height, dtype=np.int32)
         self._cells: IntArray = np.full(0, -1, dtype=np.int64)
         self._blocked: IntArray = np.zeros(0, dtype=np.int64)  # flat indices of the cells at min_hits
-        self.echoes = 0
 
     @property
     def hits(self) -> npt.NDArray[np.int32]:
@@ -57,30 +55,13 @@ class NearRangeObstacles:
         """Count one scan's close echoes from `sensor_pose` (robot ⊕ mount); returns the new obstacles."""
         if self.min_hits == 0:
             return 0
-        spec = self.spec
         ranges = np.ascontiguousarray(scan.ranges, dtype=np.float32)
         if ranges.shape[0] != self._cells.shape[0]:
             self._cells = np.full(ranges.shape[0], -1, dtype=np.int64)
-        beam_cells(
-            ranges,
-            float(scan.angle_min),
-            float(scan.angle_increment),
-            float(sensor_pose.x),
-            float(sensor_pose.y),
-            float(sensor_pose.theta),
-            SELF_RANGE_M,
-            self._d_max,
-            float(spec.origin_x),
-            float(spec.origin_y),
-            float(spec.resolution),
-            spec.width,
-            spec.height,
-            self._cells,
-        )
+        scan_cells(ranges, scan, sensor_pose, SELF_RANGE_M, self._d_max, spec=self.spec, out=self._cells)
         cells = self._cells[self._cells >= 0]
         if cells.size == 0:
             return 0
-        self.echoes += int(cells.size)
         before = self._hits[cells].copy()
         np.add.at(self._hits, cells, 1)
         crossed = np.unique(cells[(before < self.min_hits) & (self._hits[cells] >= self.min_hits)])

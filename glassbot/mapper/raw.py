@@ -68,7 +68,9 @@ class RawMapper:
         r_row, r_col = spec.world_to_cell(sensor_pose.x, sensor_pose.y)
         if not spec.contains(r_row, r_col):
             return
-        n_invalid, n_outside = scan_cells(ranges, scan, sensor_pose, cfg, spec=spec, out=self._cells)
+        n_invalid, n_outside = scan_cells(
+            ranges, scan, sensor_pose, cfg.d_min_m, cfg.d_max_m, spec=spec, out=self._cells
+        )
         self.beams_out_of_range += n_invalid
         self.beams_off_grid += n_outside
         count_hits(self._cells, self._hits)

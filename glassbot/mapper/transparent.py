@@ -342,7 +342,9 @@ class TransparentMapper:
             _log.warning("laser outside the map; scan skipped", x=sensor_pose.x, y=sensor_pose.y)
             self._n_prev = 0
             return
-        n_invalid, n_outside = scan_cells(ranges, scan, sensor_pose, cfg, spec=spec, out=self._cells)
+        n_invalid, n_outside = scan_cells(
+            ranges, scan, sensor_pose, cfg.d_min_m, cfg.d_max_m, spec=spec, out=self._cells
+        )
         st[S_OUT_OF_RANGE] += n_invalid
         st[S_OFF_GRID] += n_outside
         transparent_scan(
