@@ -10,7 +10,7 @@ import importlib
 import sys
 from collections.abc import Sequence
 
-from glassbot import __version__, log
+from glassbot import __version__, config, log
 
 # Each module defines `register(subparsers, common)`; the order is the order of `glassbot --help`.
 COMMAND_MODULES: tuple[str, ...] = (
@@ -68,6 +68,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     log.setup(level=args.log_level or getattr(args, "default_log_level", "info"), json=args.log_json)
     try:
         code: int = args.func(args)
+    except config.ConfigError as err:  # a config or world file (or option) the user must fix
+        print(f"error: {err}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130

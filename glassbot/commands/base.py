@@ -39,12 +39,8 @@ def register(sub: Any, common: argparse.ArgumentParser) -> None:
     drive.set_defaults(func=run_drive)
 
 
-def _base_config(args: argparse.Namespace) -> config.BaseConfig | None:
-    try:
-        cfg, _ = config.load_effective(args.config)
-    except config.ConfigError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return None
+def _base_config(args: argparse.Namespace) -> config.BaseConfig:
+    cfg, _ = config.load_effective(args.config)
     return cfg.base
 
 
@@ -118,8 +114,6 @@ def _print_info(info: dict[str, Any]) -> None:
 
 def run_info(args: argparse.Namespace) -> int:
     base_cfg = _base_config(args)
-    if base_cfg is None:
-        return 2
     port = args.port or base_cfg.port
     try:
         info = asyncio.run(_info(base_cfg, port))
@@ -167,8 +161,6 @@ async def _drive(base_cfg: config.BaseConfig, port: str, v: float, omega: float,
 
 def run_drive(args: argparse.Namespace) -> int:
     base_cfg = _base_config(args)
-    if base_cfg is None:
-        return 2
     if not (math.isfinite(args.v) and math.isfinite(args.omega)) or args.seconds < 0:
         print("error: --v and --omega must be finite and --seconds not negative", file=sys.stderr)
         return 2

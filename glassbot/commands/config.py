@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from typing import Any
 
 from glassbot import config
@@ -21,11 +20,7 @@ def register(sub: Any, common: argparse.ArgumentParser) -> None:
 
 def run_check(args: argparse.Namespace) -> int:
     explicit = args.path if args.path is not None else args.config
-    try:
-        cfg, source = config.load_effective(explicit)
-    except config.ConfigError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
+    cfg, source = config.load_effective(explicit)
     origin = str(source) if source is not None else "built-in defaults"
     print(f"# effective config (from {origin})")
     print(config.to_yaml(cfg), end="")

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import asyncio
-import sys
 from typing import Any
 
 from glassbot import config
@@ -31,11 +30,7 @@ def run(args: argparse.Namespace) -> int:
 
     from glassbot.daemon import Daemon, warm_up
 
-    try:
-        cfg, _ = config.load_effective(args.config)
-    except config.ConfigError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
+    cfg, _ = config.load_effective(args.config)
     warm_up(cfg)
     daemon = Daemon(
         cfg,

@@ -30,14 +30,10 @@ def run(args: argparse.Namespace) -> int:
     from glassbot.commands.mission import progress_line
     from glassbot.daemon import warm_up
     from glassbot.demo import demo
-    from glassbot.sim.world import World, WorldError
+    from glassbot.sim.world import World
 
-    try:
-        cfg, _ = config.load_effective(args.config)
-        world = World.load(args.world)
-    except (config.ConfigError, WorldError) as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
+    cfg, _ = config.load_effective(args.config)
+    world = World.load(args.world)
     if args.goal is not None and args.goal not in world.goals:
         print(
             f"error: world {world.name} has no goal {args.goal!r}; it has: {', '.join(world.goals)}",

@@ -22,7 +22,7 @@ from glassbot.evaluation.run import evaluate
 from glassbot.sim.laser import LaserParams
 from glassbot.sim.render import RenderError
 from glassbot.sim.robot import OdometryNoise
-from glassbot.sim.world import World, WorldError
+from glassbot.sim.world import World
 
 PAPER_WORLDS = ("env1", "env2", "env3")
 
@@ -89,16 +89,8 @@ def laser_params(changes: list[str]) -> LaserParams:
 
 
 def run(args: argparse.Namespace) -> int:
-    try:
-        cfg, _ = config.load_effective(args.config)
-    except config.ConfigError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
-    try:
-        worlds = [World.load(w) for w in args.world]
-    except WorldError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
+    cfg, _ = config.load_effective(args.config)
+    worlds = [World.load(w) for w in args.world]
     try:
         laser = laser_params(args.laser)
     except ValueError as err:
@@ -117,11 +109,7 @@ def run(args: argparse.Namespace) -> int:
         odometry=odometry,
         config=cfg,
     )
-    try:
-        result = evaluate(worlds, settings, readings=args.readings, alignment=not args.no_alignment)
-    except WorldError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
+    result = evaluate(worlds, settings, readings=args.readings, alignment=not args.no_alignment)
     if args.json:
         doc = report.as_json(settings, result.results, result.readings)
         print(json.dumps(doc, indent=1, allow_nan=False))

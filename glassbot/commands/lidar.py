@@ -58,11 +58,7 @@ def _lidar(args: argparse.Namespace, measure: bool) -> Lms100:
 
 
 def _run(args: argparse.Namespace, measure: bool, work: Any) -> int:
-    try:
-        lidar = _lidar(args, measure)
-    except config.ConfigError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
+    lidar = _lidar(args, measure)
     try:
         asyncio.run(work(lidar, args))
     except DeviceError as err:

@@ -34,14 +34,10 @@ def register(sub: Any, common: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from glassbot.sim.world import World, WorldError
+    from glassbot.sim.world import World
 
-    try:
-        cfg, _ = config.load_effective(args.config)
-        world = World.load(args.world or cfg.sim.world)
-    except (config.ConfigError, WorldError) as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
+    cfg, _ = config.load_effective(args.config)
+    world = World.load(args.world or cfg.sim.world)
     seed = cfg.sim.seed if args.seed is None else args.seed
     if args.render:
         return _render(args, world, cfg, seed)
