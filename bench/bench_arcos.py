@@ -10,6 +10,7 @@ time (~1 ms per byte) on top.
 from __future__ import annotations
 
 import asyncio
+import dataclasses
 import os
 import statistics
 import tempfile
@@ -71,28 +72,9 @@ def bench_codec() -> None:
         rotvel=160,
         fault_flags=0,
     )
-    full = arcos.Sip(
-        moving=True,
-        xpos=1000,
-        ypos=65036,
-        thpos=1024,
-        left_vel=150,
-        right_vel=250,
-        battery=130,
-        stall_bumpers=0,
-        control=0,
-        flags=0x1F,
-        compass=0,
+    full = dataclasses.replace(  # every optional field, and all 16 sonars
+        minimal,
         sonars=tuple((i, 1000 + i) for i in range(16)),
-        grip_state=0,
-        anport=0,
-        analog=0,
-        digin=255,
-        digout=0,
-        battery_x10=130,
-        charge_state=0,
-        rotvel=160,
-        fault_flags=0,
         latvel=0,
         temperature=30,
         state_of_charge=90,
