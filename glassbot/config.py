@@ -298,6 +298,48 @@ class SafetyConfig(_Section, frozen=True):
     near_range_hits: Annotated[int, msgspec.Meta(ge=0)] = 3
 
 
+class LocalizationConfig(_Section, frozen=True):
+    """Scan-to-map matching (glassbot/localization/): the daemon's pose is odometry corrected by it."""
+
+    enabled: bool = True
+    # Tracking: each scan, a correlative search this far around the odometry prior (± x and y, ± heading),
+    # then the refinement. One odometry cycle drifts millimetres; the window covers a slipping wheel.
+    search_m: Positive = 0.15
+    search_deg: Positive = 4.0
+    # After a reconnect of the base or the laser the robot may have moved unseen (a P3-DX rolls on its
+    # last setpoint until its 2 s watchdog stops it, ~0.7 m at 0.3 m/s): a wider search.
+    relocalize_m: Positive = 1.0
+    relocalize_deg: Positive = 30.0
+    # Scans the wide search is tried on before the daemon falls back on chained odometry.
+    relocalize_scans: Annotated[int, msgspec.Meta(ge=1)] = 25
+    # The refinement's likelihood field: a Gaussian of this σ (in cells) around each obstacle cell's
+    # mean echo position. 0.7 cells keeps a wall's field smooth along the wall (the cells' means are a
+    # cell apart): a corridor's length is then told from its width by a factor of 20.
+    sigma_cells: Annotated[float, msgspec.Meta(ge=0.3, le=1.5)] = 0.7
+    # Every n-th beam takes part (the refinement); the coarse search takes every 2n-th.
+    beam_stride: Annotated[int, msgspec.Meta(ge=1, le=16)] = 2
+    # A beam is matched only where its end lies this near an obstacle after the coarse search.
+    gate_m: Positive = 0.3
+    # A match is applied when it explains this share of the scan's echoes, from this many beams, on
+    # a map with this many obstacle cells; the correction moves at most this much per scan.
+    min_score: Annotated[float, msgspec.Meta(ge=0, le=1)] = 0.35
+    min_beams: Annotated[int, msgspec.Meta(ge=1)] = 60
+    min_map_cells: Annotated[int, msgspec.Meta(ge=1)] = 30
+    max_jump_m: Positive = 0.2
+    max_jump_deg: Positive = 5.0
+    # A direction whose information is under this share of the best one's is degenerate (a corridor's
+    # length): the correction leaves the pose there to odometry.
+    degenerate_ratio: Annotated[float, msgspec.Meta(gt=0, lt=1)] = 0.05
+
+
+class Goal(_Section, frozen=True):
+    """A pose in the map frame (a named goal, the initial pose)."""
+
+    x: float
+    y: float
+    theta_deg: float = 0.0
+
+
 class DaemonConfig(_Section, frozen=True):
     # None: $RUNTIME_DIRECTORY/control.sock, else /run/glassbot/control.sock.
     socket_path: str | None = None
@@ -306,6 +348,13 @@ class DaemonConfig(_Section, frozen=True):
     mission_timeout_s: Positive = 600.0
     motion_threshold_m: NonNegative = 0.01
     motion_threshold_rad: NonNegative = 0.01
+    # A saved map to start from (`glassbot map save PATH`: PATH, PATH.yaml or PATH.npz); None: a new map
+    # whose frame is the odometry frame at the first connection.
+    map: str | None = None
+    # The robot's pose in that map at start; None: the pose saved with the map, else a global search.
+    initial_pose: Goal | None = None
+    # Named goals for `glassbot goto --goal NAME`: a YAML file `{name: {x, y, theta_deg}}` (map frame).
+    goals_file: str | None = None
 
 
 class SimConfig(_Section, frozen=True):
@@ -324,6 +373,7 @@ class Config(_Section, frozen=True):
     planner: PlannerConfig = msgspec.field(default_factory=PlannerConfig)
     follower: FollowerConfig = msgspec.field(default_factory=FollowerConfig)
     safety: SafetyConfig = msgspec.field(default_factory=SafetyConfig)
+    localization: LocalizationConfig = msgspec.field(default_factory=LocalizationConfig)
     daemon: DaemonConfig = msgspec.field(default_factory=DaemonConfig)
     sim: SimConfig = msgspec.field(default_factory=SimConfig)
 

@@ -1,0 +1,212 @@
+"""The robot's pose in the map frame: odometry, corrected by matching each scan against the map.
+
+The estimator keeps the correction ``map ← odom`` (a `Pose2D`); the pose of a scan is the correction
+composed with odometry's pose at the scan's stamp. Each scan is matched (`matcher.match`) around that
+prior, and the correction follows the match when it is confident: enough beams matched, enough of the
+scan explained, a map with enough obstacle cells, and a jump no larger than `max_jump_m/deg`. Along a
+direction the scan does not determine (a corridor's length) the correction stays as it was.
+
+After an outage (`relocalize`) the robot may have moved unseen: the next scans search a wide window
+(`relocalize_m/deg`) instead, and until one matches the pose is not *trusted* — the daemon maps
+nothing and holds the robot. After `relocalize_scans` scans without a match it carries on from
+odometry, as it would without a map. A pose given by an operator (`set_pose`) is searched around the
+same way; a map loaded without any pose is searched whole (`globally`).
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from glassbot import log
+from glassbot.config import LocalizationConfig, Mount
+from glassbot.localization import matcher
+from glassbot.localization.field import MatchMap
+from glassbot.localization.global_search import global_search
+from glassbot.localization.matcher import Glass, Match, ScanPoints, Window
+from glassbot.localization.targets import update_targets
+from glassbot.mapper.grid import CellClass, GridSpec
+from glassbot.types import LaserScan, Pose2D, wrap_angle
+
+_log = log.get_logger(__name__)
+
+# Cost per m² and rad² away from the prior: in tracking it picks the prior among equal scores (4 %
+# at a cell); the wide search leans on it only a little (the prior is what odometry chained on).
+TRACK_WEIGHTS = (2.0, 2.0)
+WIDE_WEIGHTS = (0.2, 0.2)
+# A global search takes a while on a big map: once a second at 25 Hz until it finds the pose.
+GLOBAL_EVERY_SCANS = 25
+
+
+class State(enum.StrEnum):
+    TRACKING = "tracking"
+    RELOCALIZING = "relocalizing"  # a wide search around the prior
+    GLOBAL = "global"  # a search of the whole map's free space
+
+
+@dataclass(frozen=True, slots=True)
+class Located:
+    pose: Pose2D  # the robot's, in the map frame
+    trusted: bool  # False while relocalising: neither map nor drive with it
+
+
+class PoseEstimator:
+    def __init__(
+        self, spec: GridSpec, config: LocalizationConfig, mount: Mount, d_min: float, d_max: float
+    ) -> None:
+        self.spec = spec
+        self.config = config
+        self.mount = Pose2D(mount.x, mount.y, mount.theta)
+        self._unmount = self.mount.inverse()
+        self.d_min = d_min
+        self.d_max = d_max
+        self.map = MatchMap(spec, config.gate_m)
+        self.correction = Pose2D()  # map ← odom
+        self.state = State.TRACKING
+        self.last: Match | None = None
+        self.matched = False
+        self._glass = Glass.none()
+        self._free: npt.NDArray[np.bool_] | None = None  # where a global search looks
+        self._attempts = 0
+        self._reason = ""
+        self.stats = {"matches": 0, "rejected": 0, "degenerate": 0, "relocalizations": 0, "gave_up": 0}
+
+    # ---- per scan ------------------------------------------------------------------------------
+
+    def locate(self, scan: LaserScan, odom: Pose2D) -> Located:
+        """The robot's map-frame pose at `scan`, odometry saying `odom` (in the odometry frame)."""
+        prior = self.correction.compose(odom)
+        cfg = self.config
+        self.matched = False
+        if not cfg.enabled:
+            return Located(prior, True)
+        if self.map.cells < cfg.min_map_cells:
+            if self.state != State.TRACKING:
+                self._settle(f"the map has only {self.map.cells} obstacle cells: odometry alone")
+            return Located(prior, True)
+        pts = ScanPoints(scan, self.d_min, self.d_max, cfg.beam_stride)
+        sensor = prior.compose(self.mount)
+        m: Match | None
+        if self.state == State.GLOBAL:
+            self._attempts += 1
+            if (self._attempts - 1) % GLOBAL_EVERY_SCANS:
+                return Located(prior, False)
+            m = global_search(self.map, pts, self._free_cells(), self._glass, cfg)
+        else:
+            m = matcher.match(
+                self.map, pts, sensor, self._window(), self._glass,
+                sigma_cells=cfg.sigma_cells, degenerate_ratio=cfg.degenerate_ratio,
+            )  # fmt: skip
+        self.last = m
+        accepted = m is not None and self._confident(m)
+        if accepted:
+            assert m is not None
+            robot = m.constrained().compose(self._unmount)
+            self.correction = robot.compose(odom.inverse())
+            self.matched = True
+            self.stats["matches"] += 1
+            self.stats["degenerate"] += bool(m.degenerate)
+            if self.state != State.TRACKING:
+                _log.info(
+                    "relocalised", reason=self._reason, at=str(robot), score=round(m.score, 3), beams=m.beams
+                )
+                self.state = State.TRACKING
+            return Located(robot, True)
+        self.stats["rejected"] += 1
+        if self.state == State.TRACKING:
+            return Located(prior, True)
+        if self.state == State.GLOBAL:
+            if self._attempts == 1:
+                _log.warning("the pose in the loaded map is not found: `glassbot pose set X Y THETA`")
+            return Located(prior, False)  # a pose guessed in a loaded map would spoil it: wait
+        self._attempts += 1
+        if self._attempts >= cfg.relocalize_scans:
+            self._settle(f"no match in {self._attempts} scans: odometry carries on")
+            self.stats["gave_up"] += 1
+            return Located(prior, True)
+        return Located(prior, False)
+
+    def update_map(
+        self, scan: LaserScan, sensor: Pose2D, mapper: object, classes: npt.NDArray[np.int8]
+    ) -> None:
+        """After the mapper placed `scan` at `sensor`: its echoes into the cells' means, the new targets."""
+        if not self.config.enabled:
+            return
+        self.map.add_scan(scan, sensor, self.d_min, self.d_max)
+        self._glass = update_targets(self.map, mapper, classes)
+
+    # ---- events --------------------------------------------------------------------------------
+
+    def relocalize(self, reason: str) -> None:
+        """The robot may have moved unseen: search wide around the current estimate from the next scan."""
+        if self.state == State.GLOBAL:
+            return
+        self._begin(State.RELOCALIZING, reason)
+
+    def set_pose(self, pose: Pose2D, odom: Pose2D, reason: str) -> None:
+        """The robot is near `pose` (map frame) now, while odometry says `odom`: search around it."""
+        self.correction = pose.compose(odom.inverse())
+        self._begin(State.RELOCALIZING, reason)
+
+    def search_globally(self, classes: npt.NDArray[np.int8], reason: str) -> None:
+        """Nothing is known of the pose in this (loaded) map: search its free space."""
+        self._free = (classes.reshape(-1) == CellClass.FREE).copy()
+        self._begin(State.GLOBAL, reason)
+
+    # ---- report and save -------------------------------------------------------------------------
+
+    def status(self) -> dict[str, Any]:
+        c, m = self.correction, self.last
+        return {
+            "state": str(self.state),
+            "correction": {"x": round(c.x, 4), "y": round(c.y, 4), "theta": round(c.theta, 5)},
+            "score": None if m is None else round(m.score, 3),
+            "beams": None if m is None else m.beams,
+            "matched": self.matched,
+            "degenerate": [] if m is None else [[round(v, 3) for v in d] for d in m.degenerate],
+            "map_cells": self.map.cells,
+            **self.stats,
+        }
+
+    def layers(self) -> dict[str, npt.NDArray[Any]]:
+        return self.map.layers()
+
+    # ---- inside ----------------------------------------------------------------------------------
+
+    def _window(self) -> Window:
+        cfg = self.config
+        if self.state == State.TRACKING:
+            return Window(cfg.search_m, math.radians(cfg.search_deg), *TRACK_WEIGHTS)
+        return Window(cfg.relocalize_m, math.radians(cfg.relocalize_deg), *WIDE_WEIGHTS)
+
+    def _confident(self, m: Match) -> bool:
+        cfg = self.config
+        if m.beams < cfg.min_beams or m.score < cfg.min_score:
+            return False
+        if self.state != State.TRACKING:
+            return True
+        moved = m.constrained()
+        return moved.distance_to(m.prior) <= cfg.max_jump_m and abs(
+            wrap_angle(moved.theta - m.prior.theta)
+        ) <= math.radians(cfg.max_jump_deg)
+
+    def _free_cells(self) -> npt.NDArray[np.bool_]:
+        if self._free is None:
+            self._free = np.zeros(self.spec.width * self.spec.height, dtype=np.bool_)
+        return self._free
+
+    def _begin(self, state: State, reason: str) -> None:
+        self.state = state
+        self._attempts = 0
+        self._reason = reason
+        self.stats["relocalizations"] += 1
+        _log.info("relocalising", reason=reason, search=str(state))
+
+    def _settle(self, why: str) -> None:
+        _log.warning("relocalisation abandoned", reason=self._reason, why=why)
+        self.state = State.TRACKING

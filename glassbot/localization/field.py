@@ -1,0 +1,234 @@
+"""The map as the matcher sees it: which cells to match against, where in them the echoes lie, and the
+coarse likelihood field of the correlative search.
+
+- ``target``: the cells a beam may be matched to — the mapper's direct, confirmed obstacles
+  (`targets.py` decides which). Updated after every mapper update; the few cells that change are
+  stamped into the coarse field, and the field is rebuilt only when a cell stops being a target
+  (the glass-aware mapper clears ghosts retroactively).
+- ``mean_x``, ``mean_y``, ``count``: the mean position of the echoes that fell in each cell. A 15 cm
+  cell places a wall anywhere within 7.5 cm of its centre; the mean puts it where the echoes were, so
+  the refinement is accurate to well under a cell. A cell without echoes of its own (a loaded map
+  without these layers) stands at its centre.
+- ``coarse``: per cell, ``exp(-d² / 2)`` of the distance d (in cells) to the nearest target cell
+  within `radius` cells, else 0: Olson's smoothed lookup table, read without interpolation.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from glassbot.jit import njit
+from glassbot.mapper.grid import CellClass, GridSpec
+from glassbot.types import LaserScan, Pose2D
+
+_OBSTACLE = int(CellClass.OBSTACLE)
+# The running mean of a cell's echoes weighs the last this many: it follows a wall that the corrected
+# poses move by a centimetre, and a uint16 count never overflows.
+COUNT_CAP = 200
+
+BoolArray = npt.NDArray[np.bool_]
+F32 = npt.NDArray[np.float32]
+
+
+@njit
+def stamp(cell: int, width: int, height: int, kernel: F32, radius: int, field: F32) -> None:  # noqa: PLR0917 (a numba kernel)
+    """field = max(field, kernel) around one target cell."""
+    row = cell // width
+    col = cell % width
+    for dr in range(-radius, radius + 1):
+        r = row + dr
+        if r < 0 or r >= height:
+            continue
+        for dc in range(-radius, radius + 1):
+            c = col + dc
+            if c < 0 or c >= width:
+                continue
+            k = r * width + c
+            field[k] = max(field[k], kernel[dr + radius, dc + radius])
+
+
+@njit
+def rebuild_field(target: BoolArray, width: int, height: int, kernel: F32, radius: int, field: F32) -> None:  # noqa: PLR0917 (a numba kernel)
+    field[:] = 0.0
+    for i in range(target.shape[0]):
+        if target[i]:
+            stamp(i, width, height, kernel, radius, field)
+
+
+@njit
+def update_targets(  # noqa: PLR0917 (a numba kernel)
+    classes: npt.NDArray[np.int8],
+    panes: BoolArray,
+    ghosts: npt.NDArray[np.int32],
+    hits: npt.NDArray[np.int32],
+    target: BoolArray,
+    width: int,
+    height: int,
+    kernel: F32,
+    radius: int,
+    field: F32,
+) -> tuple[int, int]:
+    """target = OBSTACLE, less pane cells and cells with more ghost than direct echoes (when the mapper
+    has those layers: `panes` non-empty). New targets are stamped at once; returns (added, removed)."""
+    glass = panes.shape[0] > 0
+    added = 0
+    removed = 0
+    for i in range(classes.shape[0]):
+        t = classes[i] == _OBSTACLE
+        if t and glass and (panes[i] or ghosts[i] > hits[i]):
+            t = False
+        if t == target[i]:
+            continue
+        target[i] = t
+        if t:
+            added += 1
+            stamp(i, width, height, kernel, radius, field)
+        else:
+            removed += 1
+    return added, removed
+
+
+@njit
+def accumulate(  # noqa: PLR0917 (a numba kernel)
+    ranges: F32,
+    angle_min: float,
+    angle_increment: float,
+    sx: float,
+    sy: float,
+    stheta: float,
+    d_min: float,
+    d_max: float,
+    origin_x: float,
+    origin_y: float,
+    resolution: float,
+    width: int,
+    height: int,
+    mean_x: F32,
+    mean_y: F32,
+    count: npt.NDArray[np.uint16],
+    cap: int,
+) -> None:
+    """Each echo in [d_min, d_max] moves its cell's mean position toward it (a running mean)."""
+    for i in range(ranges.shape[0]):
+        d = ranges[i]
+        if not (d >= d_min and d <= d_max):
+            continue
+        a = stheta + angle_min + i * angle_increment
+        x = sx + d * math.cos(a)
+        y = sy + d * math.sin(a)
+        col = math.floor((x - origin_x) / resolution)
+        row = math.floor((y - origin_y) / resolution)
+        if row < 0 or row >= height or col < 0 or col >= width:
+            continue
+        k = row * width + col
+        n = count[k]
+        if n < cap:
+            n += 1
+            count[k] = n
+        mean_x[k] += (x - mean_x[k]) / n
+        mean_y[k] += (y - mean_y[k]) / n
+
+
+def coarse_kernel(radius: int) -> F32:
+    """exp(-d²/2) of the distance in cells, over a (2r+1)² window."""
+    d = np.arange(-radius, radius + 1, dtype=np.float64)
+    d2 = d[:, None] ** 2 + d[None, :] ** 2
+    return np.exp(-d2 / 2.0).astype(np.float32)
+
+
+class MatchMap:
+    """The matcher's layers over the mapper's grid (flat arrays, as the kernels take them)."""
+
+    def __init__(self, spec: GridSpec, gate_m: float) -> None:
+        self.spec = spec
+        n = spec.width * spec.height
+        self.target = np.zeros(n, dtype=np.bool_)
+        self.count = np.zeros(n, dtype=np.uint16)
+        # Cells without echoes stand at their centres (built per row and column: no n-sized temporaries).
+        xs, _ = spec.cell_centres(0, np.arange(spec.width))
+        _, ys = spec.cell_centres(np.arange(spec.height), 0)
+        self.mean_x = np.empty(n, dtype=np.float32)
+        self.mean_y = np.empty(n, dtype=np.float32)
+        self.mean_x.reshape(spec.shape)[:] = xs[None, :]
+        self.mean_y.reshape(spec.shape)[:] = ys[:, None]
+        self.coarse = np.zeros(n, dtype=np.float32)
+        # The coarse field reaches as far as the gate: a beam ending where it is 0 is not matched.
+        self.radius = max(2, math.ceil(gate_m / spec.resolution - 1e-9))
+        self.kernel = coarse_kernel(self.radius)
+        self.cells = 0  # target cells
+        self.rebuilds = 0
+        self._none_b = np.zeros(0, dtype=np.bool_)
+        self._none_i = np.zeros(0, dtype=np.int32)
+
+    def update(
+        self,
+        classes: npt.NDArray[np.int8],
+        panes: BoolArray | None = None,
+        ghosts: npt.NDArray[np.int32] | None = None,
+        hits: npt.NDArray[np.int32] | None = None,
+    ) -> None:
+        """The targets after a mapper update (`targets.py` passes the glass-aware layers)."""
+        spec = self.spec
+        added, removed = update_targets(
+            classes.reshape(-1),
+            self._none_b if panes is None else panes.reshape(-1),
+            self._none_i if ghosts is None else ghosts.reshape(-1),
+            self._none_i if hits is None else hits.reshape(-1),
+            self.target,
+            spec.width,
+            spec.height,
+            self.kernel,
+            self.radius,
+            self.coarse,
+        )
+        self.cells += added - removed
+        if removed:
+            rebuild_field(self.target, spec.width, spec.height, self.kernel, self.radius, self.coarse)
+            self.rebuilds += 1
+
+    def add_scan(self, scan: LaserScan, sensor: Pose2D, d_min: float, d_max: float) -> None:
+        """The scan's echoes, placed from `sensor`, into the cells' mean positions."""
+        spec = self.spec
+        accumulate(
+            np.ascontiguousarray(scan.ranges, dtype=np.float32),
+            float(scan.angle_min),
+            float(scan.angle_increment),
+            float(sensor.x),
+            float(sensor.y),
+            float(sensor.theta),
+            float(d_min),
+            float(d_max),
+            float(spec.origin_x),
+            float(spec.origin_y),
+            float(spec.resolution),
+            spec.width,
+            spec.height,
+            self.mean_x,
+            self.mean_y,
+            self.count,
+            COUNT_CAP,
+        )
+
+    # ---- saved with the map ----------------------------------------------------------------------
+
+    def layers(self) -> dict[str, npt.NDArray[Any]]:
+        shape = self.spec.shape
+        return {
+            "echo_mean_x": self.mean_x.reshape(shape).copy(),
+            "echo_mean_y": self.mean_y.reshape(shape).copy(),
+            "echo_count": self.count.reshape(shape).copy(),
+        }
+
+    def restore(self, layers: dict[str, npt.NDArray[Any]]) -> bool:
+        """The echo means of a saved map, when it has them (else cells stand at their centres)."""
+        names = ("echo_mean_x", "echo_mean_y", "echo_count")
+        if not all(name in layers and layers[name].shape == self.spec.shape for name in names):
+            return False
+        self.mean_x[:] = layers["echo_mean_x"].reshape(-1)
+        self.mean_y[:] = layers["echo_mean_y"].reshape(-1)
+        self.count[:] = np.minimum(layers["echo_count"].reshape(-1), COUNT_CAP)
+        return True
