@@ -129,15 +129,22 @@ def test_mapping_from_noisy_odometry_blurs_the_maps_not_the_baseline(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
     exact = eval_json(capsys, "--world", "env1", "--method", "2", "--no-alignment")
-    noisy = eval_json(
-        capsys, "--world", "env1", "--method", "2", "--no-alignment", "--odometry", "0.01", "0.03", "0.01"
-    )
+    odometry = ("--world", "env1", "--method", "2", "--no-alignment", "--odometry", "0.01", "0.03", "0.01")
+    noisy = eval_json(capsys, *odometry, "--no-match")
     assert noisy["settings"]["odometry"] == {"trans": 0.01, "rot": 0.03, "drift": 0.01}
+    assert noisy["settings"]["match"] is False
     e, n = exact["worlds"]["env1"], noisy["worlds"]["env1"]
     assert n["baseline"] == e["baseline"]  # the "most optimized" map: true poses
     assert n["raw"]["error_rate"] > e["raw"]["error_rate"] + 2.0  # a turn in place smears every wall
     assert main(["eval", "--odometry", "0.01", "-1", "0"]) == 2
     assert "at least 0" in capsys.readouterr().err
+    # With scan matching (on by default with --odometry) the maps are those of true poses again.
+    matched = eval_json(capsys, *odometry)
+    assert matched["settings"]["match"] is True
+    m = matched["worlds"]["env1"]
+    for kind in ("raw", "algorithm", "glass_aware"):
+        assert abs(m[kind]["error_rate_truth"] - e[kind]["error_rate_truth"]) <= 1.0, kind
+        assert abs(n[kind]["error_rate_truth"] - e[kind]["error_rate_truth"]) > 1.0, kind  # as it was
 
 
 @pytest.mark.parametrize("method", [1, 2])

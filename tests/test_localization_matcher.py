@@ -37,10 +37,7 @@ def mapped(segs: list[Segment], spec: GridSpec, start: Pose2D, step: Pose2D, sca
 
 def matched(mm: MatchMap, segs: list[Segment], true: Pose2D, prior: Pose2D, glass: Glass | None = None):  # type: ignore[no-untyped-def]
     pts = ScanPoints(scan(cast(true, segs, np.random.default_rng(7))), 0.5, 20.0, CFG.beam_stride)
-    return match(
-        mm, pts, prior, TRACK, glass or Glass.none(),
-        sigma_cells=CFG.sigma_cells, degenerate_ratio=CFG.degenerate_ratio,
-    )  # fmt: skip
+    return match(mm, pts, prior, TRACK, glass=glass or Glass.none(), config=CFG)
 
 
 ROOM = [

@@ -64,6 +64,13 @@ def register(sub: Any, common: argparse.ArgumentParser) -> None:
         help="build the raw and the algorithm's maps from odometry with this error (m/√m along the "
         "path, rad/√rad per turn, rad/√m of heading drift), as the paper's robot did; default: true poses",
     )
+    p.add_argument(
+        "--match",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="correct the poses by scan-to-map matching, as the daemon does (default: on with --odometry, "
+        "off with true poses)",
+    )
     p.set_defaults(func=run)
 
 
@@ -112,6 +119,7 @@ def run(args: argparse.Namespace) -> int:
         baseline_threshold=args.baseline_threshold,
         laser=laser,
         odometry=odometry,
+        match=(args.odometry is not None) if args.match is None else args.match,
         config=cfg,
     )
     result = evaluate(worlds, settings, readings=args.readings, alignment=not args.no_alignment)

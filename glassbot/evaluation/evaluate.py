@@ -34,7 +34,7 @@ import numpy as np
 import numpy.typing as npt
 
 from glassbot.config import Config, MapperConfig
-from glassbot.evaluation.simulate import Recording, build_map, record_drive
+from glassbot.evaluation.simulate import Recording, build_map, localized, record_drive
 from glassbot.mapper import metrics
 from glassbot.mapper.glass_aware import GlassAwareMapper
 from glassbot.mapper.grid import CellClass, GridSpec
@@ -80,6 +80,8 @@ class EvalSettings:
     # Odometry error of the poses the raw and the algorithm's maps are built from (zero: true poses).
     # The baseline is always built from true poses: the paper's "most optimized" map.
     odometry: OdometryNoise = field(default_factory=OdometryNoise)
+    # Correct those poses by scan-to-map matching, as the daemon does (`simulate.localized`).
+    match: bool = False
     config: Config = field(default_factory=Config)
 
     def __post_init__(self) -> None:
@@ -166,6 +168,8 @@ def simulate_world(world: World, settings: EvalSettings) -> WorldRuns:
         rate_hz=float(cfg.lidar.scan_frequency_hz),
     )
     glass = scan(world, odometry=settings.odometry)
+    if settings.match:
+        glass = localized(glass, eval_grid(world, cfg.mapper.resolution_m), cfg)
     # The baseline, "the most optimized" map: the same drive, placed at the true poses.
     opaque = scan(world.with_glass_opaque(), trajectory=glass.trajectory)
     return WorldRuns(world, settings.method, drive, glass, opaque)

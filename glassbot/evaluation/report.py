@@ -71,6 +71,7 @@ def as_json(
             "resolution_m": settings.config.mapper.resolution_m,
             "laser": msgspec.to_builtins(settings.laser),
             "odometry": dataclasses.asdict(settings.odometry),
+            "match": settings.match,
         },
         "definitions": definitions(settings),
         "paper_table3": {k: {"raw": v[0], "algorithm": v[1]} for k, v in PAPER_TABLE3.items()},
@@ -92,10 +93,11 @@ def _pct(v: float) -> str:
 
 def odometry_text(settings: EvalSettings) -> str:
     o = settings.odometry
+    matched = ", corrected by scan-to-map matching (as the daemon)" if settings.match else ""
     if o.zero:
-        return "true (exact odometry); the baseline from true poses too"
+        return f"true (exact odometry){matched}; the baseline from true poses too"
     return (
-        f"odometry with trans={o.trans:g} m/√m, rot={o.rot:g} rad/√rad, drift={o.drift:g} rad/√m "
+        f"odometry with trans={o.trans:g} m/√m, rot={o.rot:g} rad/√rad, drift={o.drift:g} rad/√m{matched} "
         "for the raw and the algorithm's maps; the baseline from true poses (the 'most optimized' map)"
     )
 

@@ -5,11 +5,13 @@ from each (sensor pose = robot pose ⊕ the lidar mount of the config), and the 
 are kept, so that several mappers (raw, algorithm, each reading of the pseudo-code) can be fed the
 very same scans. The mappers place the scans at the robot's true pose by default: exact odometry, the
 mapper's best case, not the paper's robot's. With an `OdometryNoise` they place them where noisy
-odometry says the robot was (the sweep itself is still cast from the true pose).
+odometry says the robot was (the sweep itself is still cast from the true pose); `localized` replaces
+those by the daemon's estimate, odometry corrected by matching each scan against the map so far.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import random
 from collections.abc import Callable, Iterator
@@ -18,7 +20,9 @@ from typing import Protocol, TypeVar
 
 import numpy as np
 
-from glassbot.config import DaemonConfig, MapperConfig, Mount
+from glassbot.config import Config, DaemonConfig, MapperConfig, Mount
+from glassbot.localization import PoseEstimator
+from glassbot.mapper.factory import make_mapper
 from glassbot.mapper.geometry import sensor_pose
 from glassbot.mapper.grid import GridSpec
 from glassbot.mapper.motion import MotionGate
@@ -134,3 +138,27 @@ def build_map(
     for robot, sensor, scan in recording:
         m.update(scan, sensor, gate(robot))
     return m
+
+
+def localized(recording: Recording, spec: GridSpec, config: Config) -> Recording:
+    """`recording` with the poses the daemon would estimate from its odometry: each scan matched
+    against the map built so far (the daemon's mapper, `mapper.kind`, on `spec`), that map built from
+    the corrected poses, as in `Daemon.step`."""
+    mcfg = config.mapper
+    mapper = make_mapper(spec, mcfg)
+    estimator = PoseEstimator(spec, config.localization, config.lidar.mount, mcfg.d_min_m, mcfg.d_max_m)
+    gate = MotionGate(
+        config.daemon.motion_threshold_m, config.daemon.motion_threshold_rad, mcfg.moved_counts_rotation
+    )
+    classes = mapper.classify()
+    robots: list[Pose2D] = []
+    sensors: list[Pose2D] = []
+    for odom, _, scan in recording:
+        robot = estimator.locate(scan, odom).pose
+        sensor = sensor_pose(robot, config.lidar.mount)
+        mapper.update(scan, sensor, gate(odom))
+        mapper.classify(out=classes)
+        estimator.update_map(scan, sensor, mapper, classes)
+        robots.append(robot)
+        sensors.append(sensor)
+    return dataclasses.replace(recording, robot=tuple(robots), sensor=tuple(sensors))

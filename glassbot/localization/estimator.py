@@ -41,6 +41,12 @@ TRACK_WEIGHTS = (2.0, 2.0)
 WIDE_WEIGHTS = (0.2, 0.2)
 # A global search takes a while on a big map: once a second at 25 Hz until it finds the pose.
 GLOBAL_EVERY_SCANS = 25
+# A scan that did not match goes into the cells' echo statistics only while the robot (nearly) stands:
+# a scan's stamp and odometry's disagree by milliseconds, which in a fast turn is a degree (0.8 rad/s
+# × 20 ms) and driving a centimetre, and the first echoes of a cell are the ones it keeps
+# (field.COUNT_CAP). Until the map has enough to match against, it is built from standing scans.
+STANDING_TURN_RATE = 0.05  # rad/s
+STANDING_SPEED = 0.02  # m/s
 
 
 class State(enum.StrEnum):
@@ -74,6 +80,8 @@ class PoseEstimator:
         self._free: npt.NDArray[np.bool_] | None = None  # where a global search looks
         self._attempts = 0
         self._reason = ""
+        self._last_odom: tuple[float, Pose2D] | None = None
+        self._standing = True  # by odometry between the last two scans
         self.stats = {"matches": 0, "rejected": 0, "degenerate": 0, "relocalizations": 0, "gave_up": 0}
 
     # ---- per scan ------------------------------------------------------------------------------
@@ -83,6 +91,14 @@ class PoseEstimator:
         prior = self.correction.compose(odom)
         cfg = self.config
         self.matched = False
+        if self._last_odom is not None and scan.stamp > self._last_odom[0]:
+            t0, p0 = self._last_odom
+            dt = scan.stamp - t0
+            self._standing = (
+                abs(wrap_angle(odom.theta - p0.theta)) <= STANDING_TURN_RATE * dt
+                and odom.distance_to(p0) <= STANDING_SPEED * dt
+            )
+        self._last_odom = (scan.stamp, odom)
         if not cfg.enabled:
             return Located(prior, True)
         if self.map.cells < cfg.min_map_cells:
@@ -98,10 +114,7 @@ class PoseEstimator:
                 return Located(prior, False)
             m = global_search(self.map, pts, self._free_cells(), self._glass, cfg)
         else:
-            m = matcher.match(
-                self.map, pts, sensor, self._window(), self._glass,
-                sigma_cells=cfg.sigma_cells, degenerate_ratio=cfg.degenerate_ratio,
-            )  # fmt: skip
+            m = matcher.match(self.map, pts, sensor, self._window(), glass=self._glass, config=cfg)
         self.last = m
         accepted = m is not None and self._confident(m)
         if accepted:
@@ -137,7 +150,8 @@ class PoseEstimator:
         """After the mapper placed `scan` at `sensor`: its echoes into the cells' means, the new targets."""
         if not self.config.enabled:
             return
-        self.map.add_scan(scan, sensor, self.d_min, self.d_max)
+        if self.matched or self._standing:
+            self.map.add_scan(scan, sensor, self.d_min, self.d_max)
         self._glass = update_targets(self.map, mapper, classes)
 
     # ---- events --------------------------------------------------------------------------------
@@ -175,6 +189,23 @@ class PoseEstimator:
 
     def layers(self) -> dict[str, npt.NDArray[Any]]:
         return self.map.layers()
+
+    def restore(
+        self, layers: dict[str, npt.NDArray[Any]], mapper: object, classes: npt.NDArray[np.int8]
+    ) -> None:
+        """A saved map's echo statistics (when it has them) and the targets of its restored mapper."""
+        if not self.map.restore(layers):
+            _log.warning("the saved map has no echo statistics: its cells match at their centres")
+        self._glass = update_targets(self.map, mapper, classes)
+
+    def warm_up(self, scan: LaserScan, classes: npt.NDArray[np.int8]) -> None:
+        """Run the wide and the global searches once (numba compiles them), changing nothing."""
+        pts = ScanPoints(scan, self.d_min, self.d_max, self.config.beam_stride)
+        cfg = self.config
+        wide = Window(cfg.relocalize_m, math.radians(cfg.relocalize_deg), *WIDE_WEIGHTS)
+        matcher.match(self.map, pts, self.correction, wide, glass=self._glass, config=cfg)
+        free = (classes.reshape(-1) == CellClass.FREE).copy()
+        global_search(self.map, pts, free, self._glass, cfg)
 
     # ---- inside ----------------------------------------------------------------------------------
 

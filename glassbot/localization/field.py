@@ -5,10 +5,12 @@ coarse likelihood field of the correlative search.
   (`targets.py` decides which). Updated after every mapper update; the few cells that change are
   stamped into the coarse field, and the field is rebuilt only when a cell stops being a target
   (the glass-aware mapper clears ghosts retroactively).
-- ``mean_x``, ``mean_y``, ``count``: the mean position of the echoes that fell in each cell. A 15 cm
+- ``echo`` (columns `MX`, `MY`, `CXX`, `CXY`, `CYY`) and ``count``: the mean position of the echoes
+  that fell in each cell and their covariance (running estimates over the last `COUNT_CAP`). A 15 cm
   cell places a wall anywhere within 7.5 cm of its centre; the mean puts it where the echoes were, so
-  the refinement is accurate to well under a cell. A cell without echoes of its own (a loaded map
-  without these layers) stands at its centre.
+  the refinement is accurate to well under a cell, and the covariance tells the wall's direction in
+  the cell from a corner or a post. A cell without echoes of its own (a loaded map without these
+  layers) stands at its centre.
 - ``coarse``: per cell, ``exp(-d² / 2)`` of the distance d (in cells) to the nearest target cell
   within `radius` cells, else 0: Olson's smoothed lookup table, read without interpolation.
 """
@@ -26,9 +28,16 @@ from glassbot.mapper.grid import CellClass, GridSpec
 from glassbot.types import LaserScan, Pose2D
 
 _OBSTACLE = int(CellClass.OBSTACLE)
+# Columns of MatchMap.echo.
+MX, MY, CXX, CXY, CYY = range(5)
+ECHO_LAYERS = ("echo_mean_x", "echo_mean_y", "echo_cov_xx", "echo_cov_xy", "echo_cov_yy")
 # The running mean of a cell's echoes weighs the last this many: it follows a wall that the corrected
 # poses move by a centimetre, and a uint16 count never overflows.
-COUNT_CAP = 200
+COUNT_CAP = 50
+# A cell's statistics are those of the echoes in its (2 BLOCK + 1)² block of cells: an echo that noise
+# put across a cell boundary still counts where its surface is (per cell, a wall near a boundary
+# would be split into two truncated halves, each mean off the wall by a centimetre or more).
+BLOCK = 1
 
 BoolArray = npt.NDArray[np.bool_]
 F32 = npt.NDArray[np.float32]
@@ -107,12 +116,12 @@ def accumulate(  # noqa: PLR0917 (a numba kernel)
     resolution: float,
     width: int,
     height: int,
-    mean_x: F32,
-    mean_y: F32,
+    echo: F32,
     count: npt.NDArray[np.uint16],
     cap: int,
 ) -> None:
-    """Each echo in [d_min, d_max] moves its cell's mean position toward it (a running mean)."""
+    """Each echo in [d_min, d_max] updates its cell's mean position and covariance (Welford's running
+    estimates; past `cap` echoes the oldest fade out)."""
     for i in range(ranges.shape[0]):
         d = ranges[i]
         if not (d >= d_min and d <= d_max):
@@ -124,13 +133,27 @@ def accumulate(  # noqa: PLR0917 (a numba kernel)
         row = math.floor((y - origin_y) / resolution)
         if row < 0 or row >= height or col < 0 or col >= width:
             continue
-        k = row * width + col
-        n = count[k]
-        if n < cap:
-            n += 1
-            count[k] = n
-        mean_x[k] += (x - mean_x[k]) / n
-        mean_y[k] += (y - mean_y[k]) / n
+        for r in range(max(0, row - BLOCK), min(height, row + BLOCK + 1)):
+            for c in range(max(0, col - BLOCK), min(width, col + BLOCK + 1)):
+                _add(r * width + c, x, y, echo, count, cap)
+
+
+@njit
+def _add(k: int, x: float, y: float, echo: F32, count: npt.NDArray[np.uint16], cap: int) -> None:  # noqa: PLR0917 (a numba kernel)
+    n = count[k]
+    if n >= cap:
+        return
+    n += 1
+    count[k] = n
+    dx = x - echo[k, MX]
+    dy = y - echo[k, MY]
+    echo[k, MX] += dx / n
+    echo[k, MY] += dy / n
+    ex = x - echo[k, MX]
+    ey = y - echo[k, MY]
+    echo[k, CXX] += (dx * ex - echo[k, CXX]) / n
+    echo[k, CXY] += (dx * ey - echo[k, CXY]) / n
+    echo[k, CYY] += (dy * ey - echo[k, CYY]) / n
 
 
 def coarse_kernel(radius: int) -> F32:
@@ -151,10 +174,10 @@ class MatchMap:
         # Cells without echoes stand at their centres (built per row and column: no n-sized temporaries).
         xs, _ = spec.cell_centres(0, np.arange(spec.width))
         _, ys = spec.cell_centres(np.arange(spec.height), 0)
-        self.mean_x = np.empty(n, dtype=np.float32)
-        self.mean_y = np.empty(n, dtype=np.float32)
-        self.mean_x.reshape(spec.shape)[:] = xs[None, :]
-        self.mean_y.reshape(spec.shape)[:] = ys[:, None]
+        self.echo = np.zeros((n, 5), dtype=np.float32)
+        grid = self.echo.reshape(spec.height, spec.width, 5)
+        grid[:, :, MX] = xs[None, :]
+        grid[:, :, MY] = ys[:, None]
         self.coarse = np.zeros(n, dtype=np.float32)
         # The coarse field reaches as far as the gate: a beam ending where it is 0 is not matched.
         self.radius = max(2, math.ceil(gate_m / spec.resolution - 1e-9))
@@ -207,8 +230,7 @@ class MatchMap:
             float(spec.resolution),
             spec.width,
             spec.height,
-            self.mean_x,
-            self.mean_y,
+            self.echo,
             self.count,
             COUNT_CAP,
         )
@@ -217,18 +239,18 @@ class MatchMap:
 
     def layers(self) -> dict[str, npt.NDArray[Any]]:
         shape = self.spec.shape
-        return {
-            "echo_mean_x": self.mean_x.reshape(shape).copy(),
-            "echo_mean_y": self.mean_y.reshape(shape).copy(),
-            "echo_count": self.count.reshape(shape).copy(),
+        out: dict[str, npt.NDArray[Any]] = {
+            name: self.echo[:, j].reshape(shape).copy() for j, name in enumerate(ECHO_LAYERS)
         }
+        out["echo_count"] = self.count.reshape(shape).copy()
+        return out
 
     def restore(self, layers: dict[str, npt.NDArray[Any]]) -> bool:
-        """The echo means of a saved map, when it has them (else cells stand at their centres)."""
-        names = ("echo_mean_x", "echo_mean_y", "echo_count")
+        """The echo statistics of a saved map, when it has them (else cells stand at their centres)."""
+        names = (*ECHO_LAYERS, "echo_count")
         if not all(name in layers and layers[name].shape == self.spec.shape for name in names):
             return False
-        self.mean_x[:] = layers["echo_mean_x"].reshape(-1)
-        self.mean_y[:] = layers["echo_mean_y"].reshape(-1)
+        for j, name in enumerate(ECHO_LAYERS):
+            self.echo[:, j] = layers[name].reshape(-1)
         self.count[:] = np.minimum(layers["echo_count"].reshape(-1), COUNT_CAP)
         return True

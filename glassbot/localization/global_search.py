@@ -27,7 +27,7 @@ CANDIDATES = 16
 BEAMS = 90  # of the scan's end points, evenly spread
 DISTINCT_M = 0.5
 DISTINCT_RAD = math.radians(20.0)
-AMBIGUITY = 0.05  # a rival within this much score of the best makes the search fail
+AMBIGUITY = 0.03  # a rival within this share of the scan's echoes of the best makes the search fail
 
 
 def pooled(field: npt.NDArray[np.float32], shape: tuple[int, int], radius: int) -> npt.NDArray[np.float32]:
@@ -92,17 +92,7 @@ def global_search(
     window = Window(POOL_CELLS * spec.resolution, HEADING_STEP)
     matches: list[Match] = []
     for start in distinct_peaks(scores, xs, ys, ths):
-        matches.append(
-            matcher.match(
-                mm,
-                pts,
-                start,
-                window,
-                glass,
-                sigma_cells=cfg.sigma_cells,
-                degenerate_ratio=cfg.degenerate_ratio,
-            )
-        )
+        matches.append(matcher.match(mm, pts, start, window, glass=glass, config=cfg))
     matches.sort(key=lambda m: m.score, reverse=True)
     best = matches[0]
     for other in matches[1:]:

@@ -33,8 +33,9 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from glassbot.config import LocalizationConfig
 from glassbot.jit import njit
-from glassbot.localization.field import MatchMap
+from glassbot.localization.field import CXX, CXY, CYY, MX, MY, MatchMap
 from glassbot.types import LaserScan, Pose2D, wrap_angle
 
 F32 = npt.NDArray[np.float32]
@@ -48,6 +49,10 @@ LEVER_M = 1.0
 MIN_ANGLE_STEP = math.radians(0.25)
 MAX_ANGLE_STEP = math.radians(1.0)
 REFINE_ITERATIONS = 12
+# A cell's echoes tell a wall's direction once there are this many, and line up on one when the
+# covariance's small eigenvalue is under this share of the large one.
+MIN_SHAPE_ECHOES = 4
+ELONGATED = 0.25
 
 
 # ---- kernels ------------------------------------------------------------------------------------
@@ -195,12 +200,45 @@ def select_beams(  # noqa: PLR0917 (a numba kernel)
 
 
 @njit
+def cell_precision(  # noqa: PLR0917 (a numba kernel)
+    k: int, echo: F32, count: npt.NDArray[np.uint16], inv_a2: float, inv_c2: float, shaped: bool
+) -> tuple[float, float, float]:
+    """The inverse covariance (pxx, pxy, pyy) of target cell k's Gaussian: isotropic σ_a unshaped (or
+    with too few echoes to tell a shape); shaped, σ_a along a wall the cell's echoes line up on and σ_c
+    across it, or σ_c both ways for a compact blob (a post, a corner)."""
+    if not shaped or count[k] < MIN_SHAPE_ECHOES:
+        return inv_a2, 0.0, inv_a2
+    a = echo[k, CXX]
+    b = echo[k, CXY]
+    d = echo[k, CYY]
+    m = 0.5 * (a + d)
+    r = math.sqrt(0.25 * (a - d) * (a - d) + b * b)
+    l1 = m + r
+    l2 = m - r
+    if l1 <= 0.0 or l2 > ELONGATED * l1:
+        return inv_c2, 0.0, inv_c2
+    if abs(b) > 1e-12 * (abs(a) + abs(d)):
+        vx = l1 - d
+        vy = b
+    elif a >= d:
+        vx, vy = 1.0, 0.0
+    else:
+        vx, vy = 0.0, 1.0
+    nrm = vx * vx + vy * vy
+    vx2 = vx * vx / nrm
+    vxy = vx * vy / nrm
+    vy2 = vy * vy / nrm
+    return vx2 * inv_a2 + vy2 * inv_c2, vxy * (inv_a2 - inv_c2), vy2 * inv_a2 + vx2 * inv_c2
+
+
+@njit
 def field_at(  # noqa: PLR0917 (a numba kernel)
-    wx: float, wy: float, target: BoolArray, mean_x: F32, mean_y: F32, origin_x: float, origin_y: float,
-    resolution: float, width: int, height: int, inv_s2: float, radius: int,
+    wx: float, wy: float, target: BoolArray, echo: F32, count: npt.NDArray[np.uint16], origin_x: float,
+    origin_y: float, resolution: float, width: int, height: int, inv_a2: float, inv_c2: float,
+    radius: int, shaped: bool,
 ) -> tuple[float, float, float, float, float, float]:  # fmt: skip
-    """S = Σ exp(−|w − μ|² / 2σ²) over the target cells' mean echo positions μ near w, with its
-    gradient (gx, gy) and Hessian (hxx, hxy, hyy)."""
+    """S = Σ exp(−½ dᵀ P d) over the target cells near w (d = w − the cell's mean echo position, P its
+    `cell_precision`), with its gradient (gx, gy) and Hessian (hxx, hxy, hyy)."""
     col = math.floor((wx - origin_x) / resolution)
     row = math.floor((wy - origin_y) / resolution)
     s_ = 0.0
@@ -218,26 +256,29 @@ def field_at(  # noqa: PLR0917 (a numba kernel)
             k = r * width + c
             if not target[k]:
                 continue
-            dx = wx - mean_x[k]
-            dy = wy - mean_y[k]
-            q = (dx * dx + dy * dy) * inv_s2
+            dx = wx - echo[k, MX]
+            dy = wy - echo[k, MY]
+            pxx, pxy, pyy = cell_precision(k, echo, count, inv_a2, inv_c2, shaped)
+            ux = pxx * dx + pxy * dy  # P d
+            uy = pxy * dx + pyy * dy
+            q = dx * ux + dy * uy
             if q > 9.0:  # beyond 3σ (e^-4.5: 1 %)
                 continue
             g = math.exp(-0.5 * q)
             s_ += g
-            gx -= g * dx * inv_s2
-            gy -= g * dy * inv_s2
-            hxx += g * (dx * dx * inv_s2 - 1.0) * inv_s2
-            hxy += g * dx * dy * inv_s2 * inv_s2
-            hyy += g * (dy * dy * inv_s2 - 1.0) * inv_s2
+            gx -= g * ux
+            gy -= g * uy
+            hxx += g * (ux * ux - pxx)
+            hxy += g * (ux * uy - pxy)
+            hyy += g * (uy * uy - pyy)
     return s_, gx, gy, hxx, hxy, hyy
 
 
 @njit
 def explained(  # noqa: PLR0917 (a numba kernel)
-    px: F64, py: F64, n: int, x: float, y: float, th: float, target: BoolArray, mean_x: F32, mean_y: F32,
-    origin_x: float, origin_y: float, resolution: float, width: int, height: int, inv_s2: float,
-    radius: int, level: float,
+    px: F64, py: F64, n: int, x: float, y: float, th: float, target: BoolArray, echo: F32,
+    count: npt.NDArray[np.uint16], origin_x: float, origin_y: float, resolution: float, width: int,
+    height: int, inv_a2: float, inv_c2: float, radius: int, shaped: bool, level: float,
 ) -> int:  # fmt: skip
     """How many end points from (x, y, θ) have M ≥ `level`."""
     c = math.cos(th)
@@ -245,8 +286,8 @@ def explained(  # noqa: PLR0917 (a numba kernel)
     k = 0
     for i in range(n):
         s_, _, _, _, _, _ = field_at(
-            x + c * px[i] - s * py[i], y + s * px[i] + c * py[i], target, mean_x, mean_y, origin_x,
-            origin_y, resolution, width, height, inv_s2, radius,
+            x + c * px[i] - s * py[i], y + s * px[i] + c * py[i], target, echo, count, origin_x,
+            origin_y, resolution, width, height, inv_a2, inv_c2, radius, shaped,
         )  # fmt: skip
         if 1.0 - math.exp(-s_) >= level:
             k += 1
@@ -277,9 +318,9 @@ def _psd(a: float, b: float, d: float) -> tuple[float, float, float]:
 
 @njit
 def evaluate(  # noqa: PLR0917 (a numba kernel)
-    qx: F64, qy: F64, m: int, x: float, y: float, th: float, target: BoolArray, mean_x: F32, mean_y: F32,
-    origin_x: float, origin_y: float, resolution: float, width: int, height: int, inv_s2: float,
-    radius: int, grad: F64, info: F64,
+    qx: F64, qy: F64, m: int, x: float, y: float, th: float, target: BoolArray, echo: F32,
+    count: npt.NDArray[np.uint16], origin_x: float, origin_y: float, resolution: float, width: int,
+    height: int, inv_a2: float, inv_c2: float, radius: int, shaped: bool, grad: F64, info: F64,
 ) -> float:  # fmt: skip
     """Σ M over the end points from (x, y, θ), its gradient and information matrix in (x, y, θ)."""
     c = math.cos(th)
@@ -293,8 +334,9 @@ def evaluate(  # noqa: PLR0917 (a numba kernel)
         wx = x + c * px - s * py
         wy = y + s * px + c * py
         s_, gx, gy, hxx, hxy, hyy = field_at(
-            wx, wy, target, mean_x, mean_y, origin_x, origin_y, resolution, width, height, inv_s2, radius
-        )
+            wx, wy, target, echo, count, origin_x, origin_y, resolution, width, height, inv_a2, inv_c2,
+            radius, shaped,
+        )  # fmt: skip
         if s_ <= 0.0:
             continue
         e = math.exp(-s_)
@@ -349,9 +391,9 @@ def _solve3(a: F64, b: F64, out: F64) -> bool:
 
 @njit
 def refine(  # noqa: PLR0917 (a numba kernel)
-    qx: F64, qy: F64, m: int, x: float, y: float, th: float, target: BoolArray, mean_x: F32, mean_y: F32,
-    origin_x: float, origin_y: float, resolution: float, width: int, height: int, inv_s2: float,
-    radius: int, iterations: int, info_out: F64,
+    qx: F64, qy: F64, m: int, x: float, y: float, th: float, target: BoolArray, echo: F32,
+    count: npt.NDArray[np.uint16], origin_x: float, origin_y: float, resolution: float, width: int,
+    height: int, inv_a2: float, inv_c2: float, radius: int, shaped: bool, iterations: int, info_out: F64,
 ) -> tuple[float, float, float, float]:  # fmt: skip
     """Gauss-Newton ascent of Σ M from (x, y, θ); returns (x, y, θ, Σ M) and the information matrix at
     the result in `info_out`."""
@@ -362,8 +404,8 @@ def refine(  # noqa: PLR0917 (a numba kernel)
     step = np.zeros(3)
     damped = np.zeros((3, 3))
     best = evaluate(
-        qx, qy, m, x, y, th, target, mean_x, mean_y, origin_x, origin_y, resolution, width, height,
-        inv_s2, radius, grad, info,
+        qx, qy, m, x, y, th, target, echo, count, origin_x, origin_y, resolution, width, height,
+        inv_a2, inv_c2, radius, shaped, grad, info,
     )  # fmt: skip
     for _ in range(iterations):
         damped[:, :] = info
@@ -375,8 +417,8 @@ def refine(  # noqa: PLR0917 (a numba kernel)
         accepted = False
         for _halving in range(5):
             f = evaluate(
-                qx, qy, m, x + step[0], y + step[1], th + step[2], target, mean_x, mean_y, origin_x,
-                origin_y, resolution, width, height, inv_s2, radius, grad2, info2,
+                qx, qy, m, x + step[0], y + step[1], th + step[2], target, echo, count, origin_x,
+                origin_y, resolution, width, height, inv_a2, inv_c2, radius, shaped, grad2, info2,
             )  # fmt: skip
             if f >= best:
                 accepted = True
@@ -443,7 +485,11 @@ class Match:
         for v in self.degenerate:
             u = np.asarray(v)
             d -= float(u @ d) * u
-        return Pose2D(self.prior.x + d[0], self.prior.y + d[1], wrap_angle(self.prior.theta + d[2] / LEVER_M))
+        return Pose2D(
+            self.prior.x + float(d[0]),
+            self.prior.y + float(d[1]),
+            wrap_angle(q.theta + float(d[2]) / LEVER_M),
+        )
 
 
 @dataclass(frozen=True, slots=True)
@@ -525,25 +571,27 @@ def refine_at(
     pts: Points,
     start: Pose2D,
     prior: Pose2D,
-    glass: Glass,
     *,
-    sigma_cells: float,
-    degenerate_ratio: float,
+    glass: Glass,
+    config: LocalizationConfig,
 ) -> Match:
     """Select the beams at `start`, refine, and judge the result (`prior` is what it corrects)."""
     spec = mm.spec
     res = spec.resolution
     q = select(mm, pts, start, glass, gate=True)
-    sigma = sigma_cells * res
-    radius = math.floor(1.0 + 3.0 * sigma_cells)
+    radius = math.floor(1.0 + 3.0 * config.sigma_cells)
+    inv_a2 = 1.0 / (config.sigma_cells * res) ** 2
+    inv_c2 = 1.0 / (config.sigma_across_cells * res) ** 2
+    grid = (mm.target, mm.echo, mm.count, spec.origin_x, spec.origin_y, res, spec.width, spec.height)
+    field = (*grid, inv_a2, inv_c2, radius)
     info = np.zeros((3, 3))
-    inv_s2 = 1.0 / (sigma * sigma)
-    common = (mm.target, mm.mean_x, mm.mean_y, spec.origin_x, spec.origin_y, res, spec.width, spec.height)
+    # Round Gaussians first (a wide basin), then shaped to the walls (no pull from a wall's neighbours).
     x, y, th, _ = refine(
-        q.px, q.py, q.n, start.x, start.y, start.theta, *common, inv_s2, radius, REFINE_ITERATIONS, info
+        q.px, q.py, q.n, start.x, start.y, start.theta, *field, False, REFINE_ITERATIONS, info
     )
-    level = 0.5 * peak_level(sigma_cells)
-    score = explained(pts.px, pts.py, pts.n, x, y, th, *common, inv_s2, radius, level) / max(pts.n, 1)
+    x, y, th, _ = refine(q.px, q.py, q.n, x, y, th, *field, True, REFINE_ITERATIONS, info)
+    level = 0.5 * peak_level(config.sigma_cells)
+    score = explained(pts.px, pts.py, pts.n, x, y, th, *field, False, level) / max(pts.n, 1)
     scaled = info.copy()
     scaled[2, :] /= LEVER_M
     scaled[:, 2] /= LEVER_M
@@ -554,7 +602,7 @@ def refine_at(
         score=score,
         beams=q.n,
         information=scaled,
-        degenerate=degenerate_directions(scaled, degenerate_ratio),
+        degenerate=degenerate_directions(scaled, config.degenerate_ratio),
     )
 
 
@@ -574,15 +622,12 @@ def match(
     pts: Points,
     prior: Pose2D,
     window: Window,
-    glass: Glass,
     *,
-    sigma_cells: float,
-    degenerate_ratio: float,
+    glass: Glass,
+    config: LocalizationConfig,
 ) -> Match:
     """The correlative search around `prior` (a sensor pose) with the beams clear of known glass and
     ghosts there, then the refinement from its best."""
     clear = select(mm, pts, prior, glass, gate=False)
     start, _ = search(mm, clear.every(2), prior, window)
-    return refine_at(
-        mm, clear, start, prior, glass, sigma_cells=sigma_cells, degenerate_ratio=degenerate_ratio
-    )
+    return refine_at(mm, clear, start, prior, glass=glass, config=config)
