@@ -31,10 +31,11 @@ Count = Annotated[int, msgspec.Meta(ge=0)]
 
 
 # What the daemon holds per grid cell at its peak, in bytes: the mapper's layers (WDC int32, SDC and
-# CELL_0 epoch int64, seen), the close-range hits (int32) and the classes (26), a replan's padded
-# copies, costs and queue (10), and the snapshot a map save copies and compresses (32). Measured with
-# tracemalloc by tests/test_config.py, which fails when the daemon outgrows it.
-GRID_BYTES_PER_CELL = 72
+# CELL_0 epoch int64, seen), the close-range hits (int32) and the classes (26), the matcher's echo
+# statistics, coarse field and targets (27), a replan's padded copies, costs and queue (10), and the
+# snapshot a map save copies and compresses (54). Measured with tracemalloc by tests/test_config.py,
+# which fails when the daemon outgrows it.
+GRID_BYTES_PER_CELL = 112
 MIB = 1024 * 1024
 
 
@@ -316,6 +317,9 @@ class LocalizationConfig(_Section, frozen=True):
     # mean echo position. 0.7 cells keeps a wall's field smooth along the wall (the cells' means are a
     # cell apart): a corridor's length is then told from its width by a factor of 20.
     sigma_cells: Annotated[float, msgspec.Meta(ge=0.3, le=1.5)] = 0.7
+    # ... then, once a cell's echoes show a wall's direction, σ across it (noise and a little pose
+    # jitter): a wall no longer pulls the points of its neighbour at a corner toward itself.
+    sigma_across_cells: Annotated[float, msgspec.Meta(ge=0.1, le=1.5)] = 0.3
     # Every n-th beam takes part (the refinement); the coarse search takes every 2n-th.
     beam_stride: Annotated[int, msgspec.Meta(ge=1, le=16)] = 2
     # A beam is matched only where its end lies this near an obstacle after the coarse search.

@@ -6,12 +6,16 @@ safety checks and the follower's command to the base. Device links, the control 
 safety and the follower live in their own modules beside this one; this file ties them together.
 
 Frames: the map frame is the odometry frame of the first connection to the base (the robot starts
-at (0, 0, 0)); after a reconnect the new odometry is chained onto the last known pose.
+at (0, 0, 0)). The pose the daemon maps and drives with is odometry corrected by matching each scan
+against the map (glassbot/localization/): `localizer.correction` is map ← odometry. After a reconnect
+the new odometry is chained onto the last known pose, and the next scans search wider (the robot may
+have rolled on while the link was down) before anything is mapped again.
 """
 
 from __future__ import annotations
 
 import asyncio
+import functools
 import math
 import os
 import signal
@@ -23,18 +27,20 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from glassbot import control, log, mapper, planner, safety
+from glassbot import control, goals, log, mapper, planner, safety
 from glassbot.backoff import Backoff
 from glassbot.config import Config
 from glassbot.drivers.aria_p3dx import P3dx
 from glassbot.drivers.sick_lms100 import Lms100
 from glassbot.follower import Follower
 from glassbot.links import DeviceLink
+from glassbot.localization import PoseEstimator
 from glassbot.mapper import mapset
 from glassbot.mission import FailReason, Mission, MissionState
 from glassbot.pose_buffer import PoseBuffer
+from glassbot.resume import resume
 from glassbot.sdnotify import Notifier
-from glassbot.types import LaserScan, Odometry, Pose2D
+from glassbot.types import LaserScan, Odometry, Pose2D, wrap_angle
 
 _log = log.get_logger(__name__)
 
@@ -52,10 +58,14 @@ def warm_up(cfg: Config) -> None:
     ranges = np.full(1081, 2.0, dtype=np.float32)
     ranges[500:580] = 3.5  # something behind a gap, for the mirror kernels
     scan = LaserScan(ranges, -0.75 * math.pi, math.radians(0.25), 0.0, np.full(1081, 100, np.uint16))
-    for i in range(40):  # a drive past a round room: runs, candidates, Algorithm 2, mirror votes
-        m.update(scan, Pose2D(0.05 * i, 0.0, 0.0), i > 0)
+    loc = PoseEstimator(grid, cfg.localization, cfg.lidar.mount, cfg.mapper.d_min_m, cfg.mapper.d_max_m)
     classes = m.classify()
-    m.classify(out=classes)
+    for i in range(40):  # a drive past a round room: runs, candidates, Algorithm 2, mirror votes
+        pose = loc.locate(scan, Pose2D(0.05 * i, 0.0, 0.0)).pose
+        m.update(scan, pose, i > 0)
+        m.classify(out=classes)
+        loc.update_map(scan, pose, m, classes)
+    loc.warm_up(scan, classes)  # the wide and the global searches
     p = planner.plan(classes, (0.0, 0.0), (-1.0, 0.5), grid=grid, config=cfg.planner)
     p.blocked_by(classes, begin=0)
 
@@ -64,7 +74,13 @@ class Daemon:
     def __init__(self, cfg: Config, socket_path: Path | None = None, state_dir: Path | None = None) -> None:
         self.cfg = cfg
         mc, dc, sc = cfg.mapper, cfg.daemon, cfg.safety
-        self.grid = mapper.GridSpec.around(0.0, 0.0, mc.width_m, mc.height_m, mc.resolution_m)
+        # A saved map to start from (its grid is the map frame); MapFileError when it cannot be read.
+        self.start_map = mapset.load_map(Path(dc.map)) if dc.map else None
+        self.grid = (
+            self.start_map.grid
+            if self.start_map is not None
+            else mapper.GridSpec.around(0.0, 0.0, mc.width_m, mc.height_m, mc.resolution_m)
+        )
         self.mapper = mapper.make_mapper(self.grid, mc)
         # What the laser sees under D_min, which the paper's mapper drops, and what the safety box sees
         # while the robot stands (when the paper's mapper maps nothing): the planner must know it.
@@ -74,6 +90,17 @@ class Daemon:
         self.motion = mapper.MotionGate(
             dc.motion_threshold_m, dc.motion_threshold_rad, mc.moved_counts_rotation
         )
+        self.localizer = PoseEstimator(self.grid, cfg.localization, cfg.lidar.mount, mc.d_min_m, mc.d_max_m)
+        if self.start_map is not None:
+            resume(
+                self.start_map, self.mapper, self.near, self.localizer, self.classes, initial=dc.initial_pose
+            )
+            _log.info("starting on a saved map", map=dc.map, state=str(self.localizer.state))
+        if dc.goals_file:
+            try:
+                goals.load_goals(dc.goals_file)
+            except goals.GoalsError as err:  # `goto --goal` says so too; the daemon runs on
+                _log.error("the goals file cannot be used", error=str(err))
         self.follower = Follower(cfg.follower)
         self.poses = PoseBuffer()
         self.mission: Mission | None = None
@@ -95,7 +122,8 @@ class Daemon:
         self._odometry_arrival: float | None = None
         self._last_odo_pose: Pose2D | None = None  # in the map frame
         self._odo_session: P3dx | None = None
-        self._odo_offset = Pose2D()  # map frame ← the current connection's odometry frame
+        self._odo_offset = Pose2D()  # odometry frame ← the current connection's (chained across them)
+        self._lidar_session: Lms100 | None = None
         self._last_replan = -math.inf
         # The safety box held the robot: plan again from where it stands (at most every
         # REPLAN_MIN_INTERVAL_S), even when the old path is not blocked by the planner's rule.
@@ -125,6 +153,7 @@ class Daemon:
                 "mission.start": self._rpc_start,
                 "mission.abort": self._rpc_abort,
                 "map.save": self._rpc_map_save,
+                "pose.set": self._rpc_pose_set,
             },
         )
 
@@ -183,28 +212,34 @@ class Daemon:
         now = time.monotonic()
         dt = min(0.2, now - self._last_tick) if self._last_tick is not None else self._scan_period
         self._last_tick = now
-        # 1. Pose at scan time, and the sensor's pose through the lidar mount (Eq. 1).
-        robot = self.poses.pose_at(scan.stamp)
-        if robot is None:
+        # 1. Pose at scan time: odometry corrected by matching the scan against the map; the sensor's
+        # pose through the lidar mount (Eq. 1).
+        odom = self.poses.pose_at(scan.stamp)
+        if odom is None:
             await self._hold(
                 safety.Hold.NO_ODOMETRY if self._odometry is None else safety.Hold.STALE_ODOMETRY
             )
             return
+        located = self.localizer.locate(scan, odom)
+        if not located.trusted:  # relocalising after an outage: map nothing, drive nowhere
+            await self._hold(safety.Hold.LOCALIZING)
+            return
+        robot = located.pose
         sensor = mapper.sensor_pose(robot, self.cfg.lidar.mount)
         # 2. WDC/SDC update (Algorithms 1-2), then the cell classes the planner and safety read,
-        # with the close-range obstacles the paper's mapper cannot see.
-        self.mapper.update(scan, sensor, self.motion(robot))
+        # with the close-range obstacles the paper's mapper cannot see. Motion is what the wheels say.
+        self.mapper.update(scan, sensor, self.motion(odom))
         if self.near.update(scan, sensor):
             _log.debug("close-range obstacle", cells=int(self.near.blocked.size))
         self.mapper.classify(out=self.classes)
+        self.localizer.update_map(scan, sensor, self.mapper, self.classes)
         self.near.mark(self.classes)
 
         mission = self.mission
         if mission is None or not mission.state.active:
             await self._command(0.0, 0.0, hold=None)
             return
-        latest = self.poses.latest()
-        pose = latest[1] if latest else robot
+        pose = self.pose() or robot
         if mission.elapsed(now) > self.cfg.daemon.mission_timeout_s:
             await self._end(MissionState.FAILED, FailReason.TIMEOUT, "the mission took too long")
             return
@@ -243,6 +278,11 @@ class Daemon:
         await self._command(cmd.v, cmd.omega, hold=None)
 
     # ---- pieces of a step ---------------------------------------------------------------------------
+
+    def pose(self) -> Pose2D | None:
+        """The robot's latest pose in the map frame (the latest odometry, corrected)."""
+        latest = self.poses.latest()
+        return None if latest is None else self.localizer.correction.compose(latest[1])
 
     def _needs_replan(self, pose: Pose2D) -> bool:
         if self.plan is None:
@@ -347,6 +387,11 @@ class Daemon:
 
     def _on_scan(self, scan: LaserScan) -> None:
         arrival = time.monotonic()
+        device = self.lidar.device
+        if device is not self._lidar_session:
+            if self._lidar_session is not None:  # scans were missed: search wider before mapping
+                self.localizer.relocalize("the laser reconnected")
+            self._lidar_session = device
         if self._scan_arrival is not None:
             # The period as the host sees it (a simulator may run faster than real time).
             self._scan_period = 0.9 * self._scan_period + 0.1 * min(
@@ -366,6 +411,8 @@ class Daemon:
             if self._last_odo_pose is not None:
                 self._odo_offset = self._last_odo_pose.compose(odo.pose.inverse())
                 _log.info("odometry continues across the reconnect", at=str(self._last_odo_pose))
+                # The robot may have rolled on its last setpoint until its watchdog stopped it.
+                self.localizer.relocalize("the base reconnected")
         pose = self._odo_offset.compose(odo.pose)
         self._odometry = odo
         self._odometry_arrival = time.monotonic()
@@ -380,19 +427,42 @@ class Daemon:
         return self.status()
 
     async def _rpc_start(self, params: dict[str, Any]) -> dict[str, Any]:
-        goal = control.params_xy(params)
+        goal = self._goal_of(params)
         if self.mission is not None and self.mission.state.active:
             self.mission.finish(MissionState.ABORTED, "replaced", "a new mission was started")
         mission = self.mission = Mission(goal=goal)
         self.plan = None
-        latest = self.poses.latest()
+        pose = self.pose()
         # Plan at once when we know where we are, so a goal inside a wall is refused in the reply.
-        if latest is not None and not self._replan(latest[1]):
+        if pose is not None and not self._replan(pose):
             mission.finish(MissionState.FAILED, mission.reason, mission.detail)
             raise control.RequestError(control.REFUSED, f"{mission.reason}: {mission.detail}")
         with log.bind(mission=mission.id):
             _log.info("mission started", goal=list(goal))
         return mission.summary()
+
+    def _goal_of(self, params: dict[str, Any]) -> tuple[float, float]:
+        """{"x", "y"} in the map frame, or {"goal": NAME} from the goals file."""
+        if "goal" not in params:
+            return control.params_xy(params)
+        name = params["goal"]
+        if not isinstance(name, str):
+            raise control.RequestError(control.INVALID_PARAMS, "goal must be a name from the goals file")
+        try:
+            goal = goals.goal_named(self.cfg.daemon.goals_file, name)
+        except goals.GoalsError as err:
+            raise control.RequestError(control.REFUSED, str(err)) from None
+        return goal.x, goal.y
+
+    async def _rpc_pose_set(self, params: dict[str, Any]) -> dict[str, Any]:
+        x, y = control.params_xy(params)
+        theta = params.get("theta", 0.0)
+        if isinstance(theta, bool) or not isinstance(theta, int | float) or not math.isfinite(theta):
+            raise control.RequestError(control.INVALID_PARAMS, "theta must be a finite number (radians)")
+        latest = self.poses.latest()
+        pose = Pose2D(x, y, wrap_angle(float(theta)))
+        self.localizer.set_pose(pose, latest[1] if latest else Pose2D(), "pose set by request")
+        return {"pose": {"x": pose.x, "y": pose.y, "theta": pose.theta}, **self.localizer.status()}
 
     async def _rpc_abort(self, params: dict[str, Any]) -> dict[str, Any]:
         mission = self.mission
@@ -414,13 +484,13 @@ class Daemon:
         return {"written": [str(p) for p in written]}
 
     def status(self) -> dict[str, Any]:
-        latest = self.poses.latest()
-        pose = latest[1] if latest else None
+        pose = self.pose()
         return {
             "state": str(self.mission.state) if self.mission else str(MissionState.IDLE),
             "mission": self.mission.summary() if self.mission else None,
             "hold": None if self.hold is None else str(self.hold),
             "pose": None if pose is None else {"x": pose.x, "y": pose.y, "theta": pose.theta},
+            "localization": self.localizer.status(),
             "command": {"v": self.last_command[0], "omega": self.last_command[1]},
             "scans": self.scans,
             "near_obstacles": int(self.near.blocked.size),
@@ -454,8 +524,12 @@ class Daemon:
         classes = self.classes.copy()
         layers = {name: np.array(layer, copy=True) for name, layer in self.mapper.layers().items()}
         layers["near_hits"] = self.near.hits.copy()
+        layers.update(self.localizer.layers())
         blocked = self.cfg.planner.candidates_blocked
-        return await asyncio.to_thread(write_map, path, self.grid, classes, layers, blocked)
+        pose = self.pose()
+        return await asyncio.to_thread(
+            functools.partial(write_map, path, self.grid, classes, layers, blocked, pose=pose)
+        )
 
     async def _save_map_quietly(self) -> None:
         try:
@@ -484,6 +558,9 @@ def write_map(
     classes: npt.NDArray[np.int8],
     layers: dict[str, npt.NDArray[Any]],
     candidates_blocked: bool,
+    *,
+    pose: Pose2D | None = None,
 ) -> list[Path]:
-    """`path`.yaml + .pgm (ROS map_server) and `path`.npz (the counters), as one save (mapset)."""
-    return mapset.save_map(path, grid, classes, layers, candidates_blocked)
+    """`path`.yaml + .pgm (ROS map_server) and `path`.npz (the counters and the robot's pose), as one
+    save (mapset)."""
+    return mapset.save_map(path, grid, classes, layers, candidates_blocked, pose=pose)

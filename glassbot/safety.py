@@ -38,6 +38,7 @@ class Hold(enum.StrEnum):
     STALL = "stall"
     OBSTACLE_AHEAD = "obstacle_ahead"
     MAPPED_OBSTACLE_AHEAD = "mapped_obstacle_ahead"
+    LOCALIZING = "localizing"  # after an outage, until a scan matches the map again
 
 
 @dataclass(frozen=True, slots=True)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import math
 import os
 import signal
 import socket
@@ -16,14 +17,17 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import msgspec
+import numpy as np
 import pytest
 
 from glassbot import planner
 from glassbot.config import Config
 from glassbot.control_client import ControlClient, ControlError
 from glassbot.daemon import Daemon, warm_up
-from glassbot.demo import daemon_config, run_mission
+from glassbot.demo import daemon_config, follow_mission, run_mission
+from glassbot.mapper import CellClass
 from glassbot.mapper.mapfile import load_layers, load_ros_map
+from glassbot.mapper.mapset import load_map
 from glassbot.sim.p3dx_emulator import P3dxFirmware
 from glassbot.sim.runner import Endpoints, Simulation, SimulationThread
 from glassbot.sim.world import World
@@ -45,6 +49,18 @@ class Rig:
     proxy: TcpProxy  # the laser's Ethernet cable
     cable: PtyFaultProxy  # the base's serial cable
     state_dir: Path
+    cfg: Config
+    task: asyncio.Task[None]
+
+    async def restart(self, **daemon: object) -> None:
+        """Stop the daemon (it saves its map) and start a new one, `daemon` changed in its config."""
+        self.daemon.stopping.set()
+        await asyncio.wait_for(self.task, 15)
+        self.cfg = msgspec.structs.replace(
+            self.cfg, daemon=msgspec.structs.replace(self.cfg.daemon, **daemon)
+        )
+        self.daemon = Daemon(self.cfg, state_dir=self.state_dir)
+        self.task = asyncio.create_task(self.daemon.run())
 
     def goal(self, name: str = "destination") -> tuple[float, float]:
         g = self.sim.world.goals[name]
@@ -63,7 +79,9 @@ async def rig(
     device_lost_timeout_s: float = 10.0,
     world: str | Path = "env1",
     mission_timeout_s: float = MISSION_TIMEOUT_S,
+    **daemon: object,
 ) -> AsyncIterator[Rig]:
+    """Both emulators behind fault proxies and a daemon on them; `daemon` changes its daemon config."""
     sim = Simulation(World.load(world), base_pty=tmp_path / "p3dx")
     async with (
         SimulationThread(sim) as eps,
@@ -73,15 +91,17 @@ async def rig(
         via_proxy = Endpoints(proxy.host, proxy.port, str(cable.link_path))
         cfg = daemon_config(Config(), via_proxy, tmp_path, mission_timeout_s)
         cfg = msgspec.structs.replace(
-            cfg, safety=msgspec.structs.replace(cfg.safety, device_lost_timeout_s=device_lost_timeout_s)
+            cfg,
+            safety=msgspec.structs.replace(cfg.safety, device_lost_timeout_s=device_lost_timeout_s),
+            daemon=msgspec.structs.replace(cfg.daemon, **daemon),
         )
         daemon = Daemon(cfg, state_dir=tmp_path)
-        task = asyncio.create_task(daemon.run())
+        r = Rig(sim, daemon, proxy, cable, tmp_path, cfg, asyncio.create_task(daemon.run()))
         try:
-            yield Rig(sim, daemon, proxy, cable, tmp_path)
+            yield r
         finally:
-            daemon.stopping.set()
-            await asyncio.wait_for(task, 15)
+            r.daemon.stopping.set()
+            await asyncio.wait_for(r.task, 15)
 
 
 async def test_mission_past_the_glass_reaches_the_goal_without_collision(tmp_path: Path) -> None:
@@ -225,35 +245,88 @@ async def test_pulling_the_laser_stops_the_robot_then_the_mission_recovers(tmp_p
         assert r.daemon.lidar.connects >= 2
 
 
-async def test_the_base_unplugged_and_back_keeps_the_map_frame(tmp_path: Path) -> None:
-    async with rig(tmp_path) as r:
-        follow = asyncio.create_task(run_mission(r.daemon, r.goal(), MISSION_TIMEOUT_S + 30))
-        await _drive_until_moving(r)
+def phantoms_in_front_of_the_glass(r: Rig, glass_y: float, reach_m: float = 0.3) -> list[tuple[float, float]]:
+    """Obstacle cells of the daemon's map (in the world frame) farther than `reach_m` from every
+    surface, on the robot's side (y below) of a glass line along x at `glass_y` (behind it the paper's
+    mapper keeps mirror images of the walls in front, issue 12)."""
+    d = r.daemon
+    rows, cols = np.nonzero(d.classes == CellClass.OBSTACLE)
+    xs, ys = d.grid.cell_centres(rows, cols)
+    start = r.sim.world.start
+    c, s = math.cos(start.theta), math.sin(start.theta)
+    wx, wy = start.x + c * xs - s * ys, start.y + s * xs + c * ys
+    far = (r.sim.world.distance_to_surface(wx, wy) > reach_m) & (wy < glass_y - reach_m)
+    return [(round(float(x), 2), round(float(y), 2)) for x, y in zip(wx[far], wy[far], strict=True)]
 
-        def away_from_origin() -> bool:
-            latest = r.daemon.poses.latest()
-            return latest is not None and latest[1].distance_to(Pose2D()) > 0.5
 
-        await eventually(away_from_origin, "the robot is 0.5 m from where it started", within=60.0)
-        r.cable.unplug()
-        last = r.daemon.poses.latest()
-        assert last is not None
-        await eventually(lambda: r.sim.robot.v == 0.0, "the robot's watchdog stops it", within=5.0)
-        moved_meanwhile = r.sim.world.start.compose(last[1]).distance_to(r.sim.robot.true_pose)
+async def test_the_base_unplugged_for_3_s_while_driving_leaves_no_phantom_and_the_mission_succeeds(
+    tmp_path: Path,
+) -> None:
+    # Down the corridor (12 m, glass to the offices on the north at y = 2): room to roll on unseen.
+    async with rig(tmp_path, world="corridor") as r:
+        follow = asyncio.create_task(run_mission(r.daemon, r.goal("far_end"), MISSION_TIMEOUT_S + 30))
+        await _drive_until_moving(r, min_v=0.25)
+        before = r.sim.robot.true_pose
+        r.cable.unplug()  # the robot rolls on its last setpoint until its own 2 s watchdog stops it
+        await asyncio.sleep(3.0)  # the outage itself
+        rolled = before.distance_to(r.sim.robot.true_pose)
+        assert rolled > 0.3  # unseen by the daemon
+        relocalizations = r.daemon.localizer.stats["relocalizations"]
         r.cable.replug()
         await eventually(lambda: r.daemon.base.connects >= 2, "the daemon reconnects", within=15.0)
-        await eventually(lambda: r.daemon.poses.latest() != last, "odometry again", within=5.0)
-        # The new connection counts odometry from zero; the daemon chains it onto the last known pose,
-        # so it believes the robot is where it last saw it, not back at the origin. (What the robot
-        # rolled on its old setpoint until its own 2 s watchdog stopped it cannot be seen by anyone.)
-        again = r.daemon.poses.latest()
-        assert again is not None
-        assert again[1].distance_to(last[1]) < 0.05
-        believed = r.sim.world.start.compose(again[1])
-        assert believed.distance_to(r.sim.robot.true_pose) < moved_meanwhile + 0.05
+
+        def relocalised() -> bool:
+            loc = r.daemon.localizer
+            return loc.stats["relocalizations"] > relocalizations and loc.state == "tracking" and loc.matched
+
+        await eventually(relocalised, "a scan matches the map again", within=10.0, every=0.005)
+        believed = pose_in_world(r)
+        assert believed.distance_to(r.sim.robot.true_pose) < 0.1  # not where the link was lost
+        assert r.daemon.status()["localization"]["matched"] is True
         status = await follow
         assert status["mission"]["state"] == "succeeded", status["mission"]
         assert r.sim.collisions == 0
+        assert phantoms_in_front_of_the_glass(r, glass_y=2.0) == []
+
+
+async def test_a_daemon_restarted_on_the_saved_map_plans_on_it_from_its_first_scan(tmp_path: Path) -> None:
+    # A pane across the way: the way home goes round it, which a new map would not know.
+    async with rig(tmp_path, world=GLASS_DOOR) as r:
+        first = await run_mission(r.daemon, r.goal(), MISSION_TIMEOUT_S + 30)
+        assert first["mission"]["state"] == "succeeded", first["mission"]
+        await r.restart(map=str(tmp_path / "map"))  # the first daemon saved it at shutdown
+        d = r.daemon
+        saved = load_map(tmp_path / "map")
+        assert d.scans == 0
+        assert np.array_equal(d.classes, saved.classes)  # the old map, before any scan
+        assert d.localizer.map.cells > 50 and saved.pose is not None
+        await eventually(lambda: d.lidar.connected and d.base.connected, "devices up", within=30)
+        await eventually(lambda: d.pose() is not None, "odometry", within=10)
+        home = r.sim.world_to_odometry(0.7, 2.1)  # behind the start: the map frame is the first daemon's
+        async with ControlClient(d.control.path) as client:
+            scans = d.scans
+            await client.call("mission.start", x=home[0], y=home[1])
+        assert d.plan is not None and scans <= 3  # planned at once, on what the map already holds
+        pose = d.pose()
+        assert pose is not None
+        straight = math.hypot(pose.x - home[0], pose.y - home[1])
+        assert d.plan.length_m > 1.1 * straight  # round the glass, which a new map would not know
+        await eventually(
+            lambda: d.localizer.state == "tracking" and d.localizer.matched, "matched", within=10
+        )
+        believed = pose_in_world(r)
+        assert believed.distance_to(r.sim.robot.true_pose) < 0.1
+        assert d.mission is not None
+        second = await asyncio.wait_for(follow_mission(d, d.mission.id), MISSION_TIMEOUT_S + 30)
+        assert second["mission"]["state"] == "succeeded", second["mission"]
+        assert r.sim.collisions == 0
+        assert r.sim.robot.true_pose.distance_to(Pose2D(0.7, 2.1)) < 0.35
+
+
+def pose_in_world(r: Rig) -> Pose2D:
+    pose = r.daemon.pose()
+    assert pose is not None
+    return r.sim.world.start.compose(pose)
 
 
 async def test_a_laser_that_stays_away_fails_the_mission_clearly(tmp_path: Path) -> None:

@@ -18,6 +18,7 @@ from glassbot.daemon import write_map
 from glassbot.mapper.grid import CellClass, GridSpec
 from glassbot.mapper.mapfile import MapFileError, load_layers, load_ros_map
 from glassbot.mapper.mapset import load_map
+from glassbot.types import Pose2D
 
 GRID = GridSpec(0.1, 200, 200)
 DIGITS = 16  # a save's stamp, in base 4, in the first cells of the class layer
@@ -198,3 +199,13 @@ def test_a_save_replaces_an_older_glassbots_files_and_their_leftovers(tmp_path: 
     names = {p.name for p in tmp_path.iterdir()}
     assert not names & set(stale)
     assert other.name in names
+
+
+def test_a_save_keeps_the_robots_pose_in_the_map_frame(tmp_path: Path) -> None:
+    # The pose the daemon starts from when it is restarted on this map (`glassbot daemon --map`).
+    write_map(tmp_path / "floor", GRID, stamped(4), {"stamp": stamped(4)}, True, pose=Pose2D(1.25, -0.5, 2.0))
+    m = load_map(tmp_path / "floor")
+    assert m.pose == Pose2D(1.25, -0.5, 2.0)
+    assert "grid_pose" not in m.layers
+    save(tmp_path / "floor", 5)  # a save without a pose (another tool's, a daemon that never had one)
+    assert load_map(tmp_path / "floor").pose is None

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import math
 from pathlib import Path
 
 import pytest
@@ -11,6 +12,7 @@ import pytest
 from glassbot.cli import main
 from glassbot.config import Config
 from glassbot.daemon import warm_up
+from glassbot.types import Pose2D
 from tests.fakes.poll import eventually
 from tests.test_daemon_e2e import rig
 
@@ -84,6 +86,43 @@ async def test_goto_wait_reports_failure_with_the_reason(
         assert "failed: unreachable" in captured.err
         assert ended_levels(captured.err) == ["error"]
         assert "left" in captured.out  # the progress lines
+
+
+async def test_goto_a_named_goal_and_set_the_pose(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    goals = tmp_path / "goals.yaml"
+    goals.write_text("desk: {x: 1.0, y: 0.1, theta_deg: 90}\ndoor: {x: 2.5, y: 0.5}\n")  # map frame
+    async with rig(tmp_path, goals_file=str(goals)) as r:
+        sock = str(r.daemon.control.path)
+        await eventually(lambda: r.daemon.pose() is not None, "odometry", within=30)
+        capsys.readouterr()
+        assert await cli("goto", "--goal", "kitchen", "--socket", sock) == 1
+        assert "no goal 'kitchen'; it has: desk, door" in capsys.readouterr().err
+        assert await cli("goto", "1", "--socket", sock) == 2  # X without Y
+        assert await cli("goto", "1", "2", "--goal", "door", "--socket", sock) == 2
+        assert "goto takes X Y or --goal NAME" in capsys.readouterr().err
+
+        assert await cli("goto", "--goal", "desk", "--wait", "--socket", sock) == 0
+        out = capsys.readouterr().out
+        assert "to (1, 0.1) (desk) started" in out and "succeeded" in out
+        desk = r.sim.world.start.compose(Pose2D(1.0, 0.1))
+        assert r.sim.robot.true_pose.distance_to(desk) < 0.3
+        await eventually(lambda: r.sim.robot.v == 0.0 and r.sim.robot.omega == 0.0, "it stands", within=5)
+
+        # Where the robot stands, roughly: the daemon searches around it and settles on the map's pose.
+        here = r.daemon.pose()
+        assert here is not None
+        rough = (here.x + 0.1, here.y - 0.05, math.degrees(here.theta) + 4.0)
+        assert await cli("pose", "set", *(f"{v:.3f}" for v in rough), "--socket", sock) == 0
+        assert "searches around it: relocalizing" in capsys.readouterr().out
+        await eventually(
+            lambda: r.daemon.localizer.state == "tracking" and r.daemon.localizer.matched,
+            "a scan matches the map",
+            within=10,
+        )
+        pose = r.daemon.pose()
+        assert pose is not None and pose.distance_to(here) < 0.03  # it has not moved since
+        assert await cli("status", "--socket", sock) == 0
+        assert "localization tracking, matched" in capsys.readouterr().out
 
 
 async def test_no_daemon_is_a_clear_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

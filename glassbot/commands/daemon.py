@@ -22,20 +22,36 @@ def register(sub: Any, common: argparse.ArgumentParser) -> None:
         metavar="DIR",
         help="where the map is saved (default: $STATE_DIRECTORY, /var/lib/glassbot)",
     )
+    p.add_argument(
+        "--map",
+        metavar="PATH",
+        help="start on a map saved by `glassbot map save` (PATH, PATH.yaml or PATH.npz; default: daemon.map, "
+        "else a new map)",
+    )
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    import sys
     from pathlib import Path
 
+    import msgspec
+
     from glassbot.daemon import Daemon, warm_up
+    from glassbot.mapper.mapfile import MapFileError
 
     cfg, _ = config.load_effective(args.config)
+    if args.map:
+        cfg = msgspec.structs.replace(cfg, daemon=msgspec.structs.replace(cfg.daemon, map=args.map))
     warm_up(cfg)
-    daemon = Daemon(
-        cfg,
-        socket_path=Path(args.socket) if args.socket else None,
-        state_dir=Path(args.state_dir) if args.state_dir else None,
-    )
+    try:
+        daemon = Daemon(
+            cfg,
+            socket_path=Path(args.socket) if args.socket else None,
+            state_dir=Path(args.state_dir) if args.state_dir else None,
+        )
+    except MapFileError as err:
+        print(f"error: the map to start on: {err}", file=sys.stderr)
+        return 2
     asyncio.run(daemon.run())
     return 0

@@ -1,4 +1,5 @@
-"""`glassbot goto X Y [--wait]`, `glassbot status [--json]`, `glassbot stop`, `glassbot map save PATH`.
+"""`glassbot goto X Y [--wait]` (or `--goal NAME`), `glassbot status [--json]`, `glassbot stop`,
+`glassbot map save PATH`, `glassbot pose set X Y THETA`.
 
 They talk to the running daemon over its control socket.
 """
@@ -8,6 +9,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import json
+import math
 import sys
 from collections.abc import Awaitable, Callable
 from pathlib import Path
@@ -22,11 +24,26 @@ def register(sub: Any, common: argparse.ArgumentParser) -> None:
     sock = argparse.ArgumentParser(add_help=False)
     sock.add_argument("--socket", metavar="PATH", help="the daemon's control socket")
 
-    goto = sub.add_parser("goto", parents=[common, sock], help="start a mission to (X, Y) metres, map frame")
-    goto.add_argument("x", type=float)
-    goto.add_argument("y", type=float)
+    goto = sub.add_parser(
+        "goto", parents=[common, sock], help="start a mission to (X, Y) metres or a named goal, map frame"
+    )
+    goto.add_argument("x", type=float, nargs="?")
+    goto.add_argument("y", type=float, nargs="?")
+    goto.add_argument("--goal", metavar="NAME", help="a goal of the daemon's goals file (daemon.goals_file)")
     goto.add_argument("--wait", action="store_true", help="follow the mission; exit 0 on success")
-    goto.set_defaults(func=lambda a: _run(a, _goto))
+    goto.set_defaults(func=_goto_checked)
+
+    pose = sub.add_parser("pose", help="the robot's pose in the map")
+    psub = pose.add_subparsers(dest="pose_command", metavar="ACTION", required=True)
+    pset = psub.add_parser(
+        "set",
+        parents=[common, sock],
+        help="tell the daemon where the robot is (map frame); it searches around it against the map",
+    )
+    pset.add_argument("x", type=float, help="metres")
+    pset.add_argument("y", type=float, help="metres")
+    pset.add_argument("theta", type=float, help="heading in degrees, counter-clockwise from the map's x axis")
+    pset.set_defaults(func=lambda a: _run(a, _pose_set))
 
     status = sub.add_parser("status", parents=[common, sock], help="the daemon's state")
     status.add_argument("--json", action="store_true", help="one JSON object")
@@ -84,10 +101,23 @@ def progress_line(status: dict[str, Any]) -> str:
     return "  ".join(parts)
 
 
+def _goto_checked(args: argparse.Namespace) -> int:
+    named = args.goal is not None and args.x is None and args.y is None
+    if not named and (args.goal is not None or args.x is None or args.y is None):
+        print("error: goto takes X Y or --goal NAME", file=sys.stderr)
+        return 2
+    return _run(args, _goto)
+
+
 async def _goto(client: ControlClient, args: argparse.Namespace) -> int:
-    started = await client.call("mission.start", x=args.x, y=args.y)
+    if args.goal is not None:
+        started = await client.call("mission.start", goal=args.goal)
+    else:
+        started = await client.call("mission.start", x=args.x, y=args.y)
     mission_id = started["id"]
-    print(f"mission {mission_id} to ({args.x:g}, {args.y:g}) started")
+    x, y = started["goal"]
+    named = f" ({args.goal})" if args.goal is not None else ""
+    print(f"mission {mission_id} to ({x:g}, {y:g}){named} started")
     if not args.wait:
         return 0
     tty = sys.stdout.isatty()
@@ -129,6 +159,14 @@ async def _status(client: ControlClient, args: argparse.Namespace) -> int:
     pose = status.get("pose")
     if pose:
         print(f"pose      x {pose['x']:.2f} m  y {pose['y']:.2f} m  θ {pose['theta']:.2f} rad")
+    loc = status.get("localization")
+    if loc:
+        c = loc["correction"]
+        score = "—" if loc["score"] is None else f"{loc['score']:.2f}"
+        print(
+            f"localization {loc['state']}, {'matched' if loc['matched'] else 'not matched'} (score {score}), "
+            f"correction x {c['x']:+.3f} m  y {c['y']:+.3f} m  θ {math.degrees(c['theta']):+.2f}°"
+        )
     for name in ("lidar", "base"):
         dev = status[name]
         state = "connected" if dev["connected"] else f"down ({dev.get('last_error') or 'not yet connected'})"
@@ -143,6 +181,15 @@ async def _stop(client: ControlClient, args: argparse.Namespace) -> int:
         print(f"{err}")
         return 0
     print(f"mission {summary['id']} aborted; the robot is stopped")
+    return 0
+
+
+async def _pose_set(client: ControlClient, args: argparse.Namespace) -> int:
+    result = await client.call("pose.set", x=args.x, y=args.y, theta=math.radians(args.theta))
+    print(
+        f"pose set to ({args.x:g}, {args.y:g}, {args.theta:g}°); the daemon searches around it: "
+        f"{result['state']}"
+    )
     return 0
 
 

@@ -45,6 +45,7 @@ FREE_THRESH = 0.196
 _CANDIDATE_COMMENT = re.compile(rb"glassbot candidate=(\d+)")
 _GENERATION_COMMENT = re.compile(rb"glassbot generation=(\S+)")
 GENERATION_KEY = "glassbot_generation"
+POSE_KEY = "grid_pose"  # in the .npz: the robot's pose in the map frame when the map was saved
 
 
 class MapFileError(GlassbotError, ValueError):
@@ -255,9 +256,13 @@ def check_same_save(generations: Mapping[Path, str | None]) -> None:
 
 
 def encode_layers(
-    spec: GridSpec, layers: Mapping[str, npt.NDArray[Any]], generation: str | None = None
+    spec: GridSpec,
+    layers: Mapping[str, npt.NDArray[Any]],
+    generation: str | None = None,
+    pose: tuple[float, float, float] | None = None,
 ) -> bytes:
-    """An `.npz` of named [row, col] layers (WDC, SDC, classes, ...) and the grid they live on."""
+    """An `.npz` of named [row, col] layers (WDC, SDC, classes, ...) and the grid they live on, and the
+    robot's pose in the map when it was saved (x, y, θ), if known."""
     for name, a in layers.items():
         if name.startswith("grid_"):
             raise ValueError(f"layer name {name!r} is reserved")
@@ -270,6 +275,8 @@ def encode_layers(
     }
     if generation is not None:
         arrays["grid_generation"] = np.asarray(generation, dtype=np.str_)
+    if pose is not None:
+        arrays[POSE_KEY] = np.asarray(pose, dtype=np.float64)
     arrays.update((name, np.asarray(a)) for name, a in layers.items())
     buf = io.BytesIO()
     savez: Callable[..., None] = np.savez_compressed  # its stubs cannot type a ** of arrays
@@ -283,12 +290,15 @@ def save_layers(path: Path, spec: GridSpec, layers: Mapping[str, npt.NDArray[Any
 
 
 def load_layers(path: Path) -> tuple[GridSpec, dict[str, npt.NDArray[Any]]]:
-    spec, arrays, _ = read_layers(path)
+    spec, arrays, _, _ = read_layers(path)
     return spec, arrays
 
 
-def read_layers(path: Path) -> tuple[GridSpec, dict[str, npt.NDArray[Any]], str | None]:
-    """`load_layers` and the save the file came from (None: a file that does not say)."""
+def read_layers(
+    path: Path,
+) -> tuple[GridSpec, dict[str, npt.NDArray[Any]], str | None, tuple[float, float, float] | None]:
+    """`load_layers`, the save the file came from (None: a file that does not say) and the robot's
+    pose saved with it (None: not saved)."""
     try:
         with np.load(Path(path), allow_pickle=False) as npz:
             arrays = {k: npz[k] for k in npz.files}
@@ -301,4 +311,11 @@ def read_layers(path: Path) -> tuple[GridSpec, dict[str, npt.NDArray[Any]], str 
     except KeyError as err:
         raise MapFileError(f"{path}: not a glassbot layer file (no {err})") from None
     generation = arrays.pop("grid_generation", None)
-    return GridSpec(res, w, h, ox, oy), arrays, None if generation is None else str(generation)
+    saved_pose = arrays.pop(POSE_KEY, None)
+    pose: tuple[float, float, float] | None = None
+    if saved_pose is not None:
+        values = [float(v) for v in np.asarray(saved_pose, dtype=np.float64).reshape(-1)]
+        if len(values) != 3 or not all(math.isfinite(v) for v in values):
+            raise MapFileError(f"{path}: {POSE_KEY} is not a finite (x, y, theta)")
+        pose = (values[0], values[1], values[2])
+    return GridSpec(res, w, h, ox, oy), arrays, None if generation is None else str(generation), pose

@@ -33,6 +33,7 @@ from glassbot.mapper.mapfile import (
     read_layers,
     read_ros_map,
 )
+from glassbot.types import Pose2D
 
 SUFFIXES = (".yaml", ".pgm", ".npz")
 
@@ -43,6 +44,7 @@ class SavedMap:
     grid: GridSpec
     layers: dict[str, npt.NDArray[Any]]
     generation: str | None  # None: files that name no save (another tool's, an older glassbot's)
+    pose: Pose2D | None = None  # the robot's pose in the map when it was saved (None: not saved)
 
 
 def stem_of(path: Path) -> Path:
@@ -62,14 +64,17 @@ def save_map(
     classes: npt.NDArray[np.int8],
     layers: dict[str, npt.NDArray[Any]],
     candidates_blocked: bool,
+    *,
+    pose: Pose2D | None = None,
 ) -> list[Path]:
-    """`path`.yaml + .pgm (ROS map_server) and `path`.npz (the counters), as one save."""
+    """`path`.yaml + .pgm (ROS map_server) and `path`.npz (the counters, and the robot's `pose` in the
+    map frame when given), as one save. The YAML's origin is the map frame's place on the grid."""
     stem = stem_of(path)
     yaml_path, pgm_path, npz_path = files_of(stem)
     generation = secrets.token_hex(8)
     # Encoded before the lock: a concurrent save waits only for the writing.
     pgm, text = encode_ros_map(classes, grid, candidates_blocked, pgm_path.name, generation)
-    npz = encode_layers(grid, layers, generation)
+    npz = encode_layers(grid, layers, generation, None if pose is None else (pose.x, pose.y, pose.theta))
     current = _current_link(stem)
     with fileio.exclusive(stem):
         _remove_leftovers(stem)
@@ -100,11 +105,11 @@ def load_map(path: Path) -> SavedMap:
     yaml_path, _, npz_path = files_of(stem)
     with fileio.shared(stem):  # a save in progress finishes first
         classes, grid, generation = read_ros_map(yaml_path)
-        layer_grid, layers, layer_generation = read_layers(npz_path)
+        layer_grid, layers, layer_generation, pose = read_layers(npz_path)
     check_same_save({yaml_path: generation, npz_path: layer_generation})
     if layer_grid != grid:
         raise MapFileError(f"{npz_path}: its grid {layer_grid} is not the one of {yaml_path.name} ({grid})")
-    return SavedMap(classes, grid, layers, generation)
+    return SavedMap(classes, grid, layers, generation, None if pose is None else Pose2D(*pose))
 
 
 def _current_link(stem: Path) -> Path:

@@ -51,6 +51,11 @@ class NearRangeObstacles:
         """Flat indices of the obstacle cells, in the order they became obstacles."""
         return self._blocked.copy()
 
+    def restore(self, hits: npt.NDArray[np.int32]) -> None:
+        """The echo counts of a saved map (`hits`), its obstacles with them."""
+        self._hits[:] = np.asarray(hits).reshape(-1)
+        self._blocked = np.flatnonzero(self._hits >= self.min_hits) if self.min_hits else self._blocked[:0]
+
     def update(self, scan: LaserScan, sensor_pose: Pose2D) -> int:
         """Count one scan's close echoes from `sensor_pose` (robot ⊕ mount); returns the new obstacles."""
         if self.min_hits == 0:

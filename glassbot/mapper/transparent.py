@@ -324,6 +324,23 @@ class TransparentMapper:
             "classes": self.classify(),
         }
 
+    def restore(self, layers: dict[str, npt.NDArray[Any]]) -> list[str]:
+        """The counters of a saved map (`layers()`), to carry on mapping into it; returns the names of
+        the layers it lacks (those stay empty). CELL_neighbor restarts: no previous scan."""
+        missing = []
+        for name, target in (("wdc", self.wdc), ("sdc", self.sdc), ("seen", self.seen)):
+            if name in layers and layers[name].shape == self.spec.shape:
+                target[...] = layers[name]
+            else:
+                missing.append(name)
+        if "cell0" in layers and layers["cell0"].shape == self.spec.shape:
+            self._epoch = 1
+            self._cell0_epoch[:] = np.where(layers["cell0"].reshape(-1), 1, 0)
+        else:
+            missing.append("cell0")
+        self._n_prev = 0
+        return missing
+
     # --- the update ------------------------------------------------------------------------------
     def update(self, scan: LaserScan, sensor_pose: Pose2D, moved: bool) -> None:
         """One scan, taken from `sensor_pose` (robot ⊕ mount); `moved` is Alg. 1 line 8 (MotionGate)."""

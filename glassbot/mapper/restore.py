@@ -1,0 +1,28 @@
+"""A saved map's counters back into a mapper, so that the daemon carries on mapping into it."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy.typing as npt
+
+from glassbot.mapper.glass_aware import GlassAwareMapper
+from glassbot.mapper.transparent import TransparentMapper
+
+
+def restore_mapper(
+    mapper: GlassAwareMapper | TransparentMapper, layers: dict[str, npt.NDArray[Any]]
+) -> list[str]:
+    """Copy the saved `layers` (`mapper.layers()` of a save) into a fresh mapper on the same grid;
+    returns the names of the layers the save lacks. The glass-aware mapper gets its direct and ghost
+    echo counts and its pane cells back, not its pane hypotheses: panes it confirms anew redraw the
+    pane cells."""
+    if isinstance(mapper, TransparentMapper):
+        return mapper.restore(layers)
+    missing = mapper.paper.restore(layers)
+    for name, target in (("hits", mapper.hits), ("ghosts", mapper.ghosts), ("panes", mapper.pane_cells)):
+        if name in layers and layers[name].shape == mapper.spec.shape:
+            target[...] = layers[name]
+        else:
+            missing.append(name)
+    return missing
