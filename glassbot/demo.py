@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import math
 import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -22,8 +23,10 @@ from glassbot import log
 from glassbot.config import Config
 from glassbot.control_client import ControlClient
 from glassbot.daemon import Daemon
+from glassbot.sim.robot import OdometryNoise
 from glassbot.sim.runner import Simulation, SimulationThread, daemon_config
 from glassbot.sim.world import World
+from glassbot.types import wrap_angle
 
 _log = log.get_logger(__name__)
 
@@ -41,6 +44,9 @@ class DemoResult:
     path_length_m: float
     replans: int
     collisions: int
+    # The daemon's final pose estimate against the simulator's true pose, in the map frame.
+    pose_error_m: float | None
+    heading_error_deg: float | None
     map_files: list[str]
     picture: str | None
 
@@ -60,13 +66,21 @@ async def run_mission(
         await daemon.base.up.wait()
         async with ControlClient(daemon.control.path) as client:
             started = await client.call("mission.start", x=goal[0], y=goal[1])
-            async for event in client.events():
-                status: dict[str, Any] = event["params"]
-                if on_status is not None:
-                    on_status(status)
-                mission = status.get("mission") or {}
-                if mission.get("id") == started["id"] and mission.get("state") in TERMINAL:
-                    return status
+        return await follow_mission(daemon, started["id"], on_status)
+
+
+async def follow_mission(
+    daemon: Daemon, mission_id: str, on_status: Callable[[dict[str, Any]], None] | None = None
+) -> dict[str, Any]:
+    """The status events of mission `mission_id` until it ends; returns the last."""
+    async with ControlClient(daemon.control.path) as client:
+        async for event in client.events():
+            status: dict[str, Any] = event["params"]
+            if on_status is not None:
+                on_status(status)
+            mission = status.get("mission") or {}
+            if mission.get("id") == mission_id and mission.get("state") in TERMINAL:
+                return status
     raise AssertionError("unreachable")  # pragma: no cover (the event stream does not end)
 
 
@@ -78,6 +92,7 @@ async def demo(
     *,
     rate: float = 1.0,
     seed: int = 0,
+    odometry: OdometryNoise | None = None,
     timeout_s: float = 300.0,
     on_status: Callable[[dict[str, Any]], None] | None = None,
 ) -> DemoResult:
@@ -85,7 +100,14 @@ async def demo(
     await asyncio.to_thread(out_dir.mkdir, parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="glassbot-demo-") as tmp:
         run_dir = Path(tmp)
-        sim = Simulation(world, rate=rate, seed=seed, mount=cfg.lidar.mount, base_pty=run_dir / "p3dx")
+        sim = Simulation(
+            world,
+            rate=rate,
+            seed=seed,
+            mount=cfg.lidar.mount,
+            base_pty=run_dir / "p3dx",
+            odometry_noise=odometry,
+        )
         async with SimulationThread(sim) as eps:
             dcfg = daemon_config(cfg, eps, out_dir, mission_timeout_s=timeout_s)
             daemon = Daemon(dcfg, socket_path=run_dir / "control.sock", state_dir=out_dir)
@@ -93,6 +115,7 @@ async def demo(
             runner = asyncio.create_task(daemon.run())
             try:
                 status = await run_mission(daemon, goal, timeout_s + 30.0, on_status)
+                error = await settled_pose_error(daemon, sim)
             finally:
                 daemon.stopping.set()
                 with contextlib.suppress(Exception):
@@ -109,9 +132,38 @@ async def demo(
                 path_length_m=round(sim.trail.length(), 2),
                 replans=int(mission["replans"]),
                 collisions=sim.collisions,
+                pose_error_m=None if error is None else round(error[0], 4),
+                heading_error_deg=None if error is None else round(error[1], 3),
                 map_files=[str(out_dir / f"map.{ext}") for ext in ("yaml", "pgm", "npz")],
                 picture=None if picture is None else str(picture),
             )
+
+
+async def settled_pose_error(
+    daemon: Daemon, sim: Simulation, within_s: float = 5.0
+) -> tuple[float, float] | None:
+    """`pose_error` once the robot stands and the daemon has seen it standing (a few scans later): a
+    moving robot's estimate is as old as its last SIP, up to 100 ms of motion."""
+    robot = sim.robot
+    with contextlib.suppress(TimeoutError):
+        async with asyncio.timeout(within_s):
+            while robot.v != 0.0 or robot.omega != 0.0:  # noqa: ASYNC110 (the simulator's thread)
+                await asyncio.sleep(0.02)
+            seen = daemon.scans + 3
+            while daemon.scans < seen:  # noqa: ASYNC110
+                await asyncio.sleep(0.02)
+    return pose_error(daemon, sim)
+
+
+def pose_error(daemon: Daemon, sim: Simulation) -> tuple[float, float] | None:
+    """(metres, degrees) from the daemon's pose estimate to the simulator's true pose, in the map frame
+    (the odometry frame of the first connection: the world's start pose is its origin)."""
+    estimate = daemon.pose()
+    if estimate is None:
+        return None
+    sim.robot.advance_to(sim.clock.now())
+    true = sim.world.start.inverse().compose(sim.robot.true_pose)
+    return estimate.distance_to(true), abs(math.degrees(wrap_angle(estimate.theta - true.theta)))
 
 
 def draw(path: Path, sim: Simulation, daemon: Daemon, mission: dict[str, Any]) -> Path | None:

@@ -19,6 +19,14 @@ def register(sub: Any, common: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default="out/demo", help="where the map and its picture go (default: out/demo)")
     p.add_argument("--rate", type=float, default=1.0, help="simulated seconds per real second (default: 1)")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--odometry",
+        nargs=3,
+        type=float,
+        metavar=("TRANS", "ROT", "DRIFT"),
+        help="the simulated robot's odometry error (m/√m along the path, rad/√rad per turn, rad/√m of "
+        "heading drift), e.g. 0.02 0.05 0.02; default: exact odometry",
+    )
     p.add_argument("--timeout", type=float, default=300.0, help="mission timeout, seconds (default: 300)")
     p.add_argument(
         "--json",
@@ -34,10 +42,15 @@ def run(args: argparse.Namespace) -> int:
     from glassbot.commands.mission import progress_line
     from glassbot.daemon import warm_up
     from glassbot.demo import demo
+    from glassbot.sim.robot import OdometryNoise
     from glassbot.sim.world import World
 
     cfg, _ = config.load_effective(args.config)
     world = World.load(args.world)
+    odometry = OdometryNoise(*args.odometry) if args.odometry else None
+    if odometry is not None and min(odometry.trans, odometry.rot, odometry.drift) < 0:
+        print("error: --odometry: the errors are standard deviations, at least 0", file=sys.stderr)
+        return 2
     if args.goal is not None and args.goal not in world.goals:
         print(
             f"error: world {world.name} has no goal {args.goal!r}; it has: {', '.join(world.goals)}",
@@ -70,6 +83,7 @@ def run(args: argparse.Namespace) -> int:
             Path(args.out),
             rate=args.rate,
             seed=args.seed,
+            odometry=odometry,
             timeout_s=args.timeout,
             on_status=None if args.json else show,
         )
@@ -81,6 +95,12 @@ def run(args: argparse.Namespace) -> int:
         f"driven {result.path_length_m:.2f} m, {result.replans} replans, {result.collisions} collisions",
         file=human,
     )
+    if result.pose_error_m is not None and result.heading_error_deg is not None:
+        print(
+            f"final pose estimate {result.pose_error_m * 100:.1f} cm and {result.heading_error_deg:.2f}° "
+            "from the true pose",
+            file=human,
+        )
     for f in [*result.map_files, *([result.picture] if result.picture else [])]:
         print(f"  {f}", file=human)
     if args.json:
