@@ -17,6 +17,8 @@ from typing import Annotated, Any, Literal
 import msgspec
 import yaml
 
+from glassbot.drivers import arcos
+from glassbot.drivers.base_url import parse_url
 from glassbot.errors import GlassbotError
 from glassbot.fileio import atomic_write_text
 
@@ -30,12 +32,14 @@ NonNegative = Annotated[float, msgspec.Meta(ge=0)]
 Count = Annotated[int, msgspec.Meta(ge=0)]
 
 
-# What the daemon holds per grid cell at its peak, in bytes: the mapper's layers (WDC int32, SDC and
-# CELL_0 epoch int64, seen), the close-range hits (int32) and the classes (26), the matcher's echo
-# statistics, coarse field and targets (27), a replan's padded copies, costs and queue (10), and the
-# snapshot a map save copies and compresses (54). Measured with tracemalloc by tests/test_config.py,
-# which fails when the daemon outgrows it.
-GRID_BYTES_PER_CELL = 112
+# What the daemon holds per grid cell at its peak, in bytes: the paper mapper's layers (WDC int32, SDC
+# and CELL_0 epoch int64, seen), the close-range hits (int32) and the classes (26); the glass-aware
+# mapper's own (direct and ghost echoes, scans, viewpoint, echo position, RSSI, nearest range, flags:
+# about 50) and its bigger snapshot; the matcher's echo statistics, coarse field and targets (27) and
+# their copy in a save (22); a replan's padded copies, costs and queue; and the snapshot a map save
+# copies and compresses. Measured with tracemalloc by tests/test_config.py (177 with the glass-aware
+# mapper, 115 with the paper's), which fails when the daemon outgrows it.
+GRID_BYTES_PER_CELL = 192
 MIB = 1024 * 1024
 
 
@@ -119,6 +123,18 @@ class BaseConfig(_Section, frozen=True):
     # Without a new set_velocity() for this long the driver commands zero itself.
     command_timeout_s: Positive = 0.5
     connect_timeout_s: Positive = 5.0
+    # SIPs that stop for 5 cycles stop the robot, but the session (and its odometry) is kept this
+    # long for them to come back; past the robot's own 2 s watchdog, so that what it rolled until
+    # then is counted. Then the daemon reconnects, and the new session's odometry starts from zero.
+    sip_lost_timeout_s: Positive = 5.0
+
+    def __post_init__(self) -> None:
+        # What the driver would refuse at every reconnect: a config error, not a crash of the daemon.
+        parse_url(self.port)
+        if self.host_baud and self.host_baud not in arcos.BAUD_TO_CODE:
+            raise ValueError(
+                f"host_baud must be 0 or one of {sorted(arcos.BAUD_TO_CODE)}, got {self.host_baud}"
+            )
 
 
 class GlassConfig(_Section, frozen=True):
@@ -134,6 +150,12 @@ class GlassConfig(_Section, frozen=True):
     # An echo counts as a possible ghost of a surface only this far below that surface's RSSI
     # (normalised to 1 m). A clean pane's R² is 1-2.5 decades below 1 up to 70° incidence.
     rssi_margin_decades: NonNegative = 0.7
+    # Before any pane explains them, cells whose echoes are this much weaker than the map's bright
+    # surfaces (normalised to 1 m) are candidates, not obstacles: ghosts of clean glass near normal
+    # incidence are two decades down, a dark wall (remission 0.1) seen at 70° about 1.3. 0: off.
+    suspect_rssi_decades: NonNegative = 1.8
+    # ... unless they were seen from closer than this.
+    suspect_min_range_m: NonNegative = 1.5
     # The Hough table: orientations over 180°; votes every few moving scans, from every n-th beam.
     orientations: Annotated[int, msgspec.Meta(ge=4, le=360)] = 60
     vote_every_scans: Annotated[int, msgspec.Meta(ge=1)] = 2
@@ -142,8 +164,6 @@ class GlassConfig(_Section, frozen=True):
     min_votes: Positive = 100.0
     max_lines: Annotated[int, msgspec.Meta(ge=1, le=64)] = 10
     proposals_per_round: Annotated[int, msgspec.Meta(ge=1)] = 1
-    # Rounds a proposed line gathers fine votes before it is settled and verified.
-    refine_rounds: Annotated[int, msgspec.Meta(ge=1)] = 3
     # Rounds (of vote_every_scans moving scans) a line may stay under test without confirming.
     candidate_rounds: Annotated[int, msgspec.Meta(ge=1)] = 40
     # Lines closer than this are one line.
@@ -169,9 +189,16 @@ class GlassConfig(_Section, frozen=True):
     no_echo_reach_m: Positive = 8.0
     # A pane's end is carried to an opaque post or frame on its line within this distance.
     frame_reach_m: NonNegative = 0.3
-    # Direct echoes that make a cell a surface (for mirrors) and an obstacle.
+    # Direct echoes that make a cell a surface (for mirrors); scans with a direct echo in a cell that
+    # make it an obstacle (with SDC > 0, or with hits_outvote_sdc such scans whatever the paper's
+    # counters say).
     surface_min_hits: Annotated[int, msgspec.Meta(ge=1)] = 2
     hit_obstacle_min: Annotated[int, msgspec.Meta(ge=1)] = 2
+    hits_outvote_sdc: Annotated[int, msgspec.Meta(ge=1)] = 6
+    # A cell with more than this many ghost echoes per direct one is a ghost.
+    ghost_share_max: Positive = 3.0
+    # A pane is confirmed only when laser positions this far apart supported it (parallax).
+    min_baseline_m: NonNegative = 0.5
 
 
 class MapperConfig(_Section, frozen=True):
@@ -179,7 +206,7 @@ class MapperConfig(_Section, frozen=True):
 
     # "glass_aware": the paper's WDC/SDC plus mirror geometry and RSSI (glassbot/mapper/glass_aware.py);
     # "paper": Algorithms 1-2 alone (glassbot/mapper/transparent.py), the eval's `algorithm`.
-    kind: Literal["glass_aware", "paper"] = "paper"
+    kind: Literal["glass_aware", "paper"] = "glass_aware"
     glass: GlassConfig = msgspec.field(default_factory=GlassConfig)
     resolution_m: Positive = 0.15
     width_m: Positive = 50.0
@@ -259,11 +286,56 @@ class MapperConfig(_Section, frozen=True):
         return cells(self.width_m), cells(self.height_m)
 
 
+class RobotConfig(_Section, frozen=True):
+    """The robot's footprint, a rectangle in the robot frame around its centre of rotation (the point
+    the planner plans for and odometry reports). Defaults: the Pioneer P3-DX's body, 455 mm long and
+    381 mm wide (datasheet), the axle 210 mm behind the front (ARIA RobotLengthFront). ARIA's own
+    p3dx-sh.p gives a larger outline (RobotWidth 425, RobotLength 511, rear 301 mm, with wheels and
+    bumpers): measure yours. Read by the planner, the safety box and the simulator (docs/planner.md)."""
+
+    length_m: Positive = 0.455
+    width_m: Positive = 0.381
+    front_m: Positive = 0.210  # centre of rotation to the front; the rear is length_m - front_m
+
+    def __post_init__(self) -> None:
+        if self.front_m >= self.length_m:
+            raise ValueError("front_m must be below length_m (the rest is behind the axle)")
+
+    @property
+    def rear_m(self) -> float:
+        """Centre of rotation to the back of the robot."""
+        return self.length_m - self.front_m
+
+    @property
+    def inscribed_radius_m(self) -> float:
+        """The largest circle around the centre of rotation inside the footprint (half the width)."""
+        return min(self.width_m / 2.0, self.front_m, self.rear_m)
+
+    @property
+    def circumscribed_radius_m(self) -> float:
+        """The smallest circle around the centre of rotation holding the footprint: what a turn on
+        the spot sweeps."""
+        return math.hypot(max(self.front_m, self.rear_m), self.width_m / 2.0)
+
+
 class PlannerConfig(_Section, frozen=True):
-    robot_radius_m: Positive = 0.26  # P3-DX
-    # Covers the half-cell diagonal (0.106 m at 15 cm cells: inflation is measured between cell
-    # centres, a surface may lie that much nearer) and a little tracking error.
+    # "cost": least-cost path over Nav2-style inflation costs around the robot's real footprint
+    # (doors down to ~0.6 m); "paper": Algorithm 3's wavefront over obstacles grown by the robot's
+    # circumscribed radius + margin_m, as the paper plans (docs/planner.md).
+    mode: Literal["cost", "paper"] = "cost"
+    # Clearance beyond the circumscribed radius: the paper mode inflates by both (the margin covers the
+    # half-cell diagonal, 0.106 m at 15 cm cells, as inflation is measured between cell centres, and a
+    # little tracking error); the cost mode puts a centred waypoint where the path comes nearer.
     margin_m: NonNegative = 0.12
+    # Cost mode: a cell is lethal when an obstacle may lie within the inscribed radius of its centre
+    # (its distance to a blocked cell's centre, less half a cell diagonal, is at most the inscribed
+    # radius) plus this; more than ~0.003 m closes a 0.80 m door at some offsets on 15 cm cells.
+    lethal_margin_m: NonNegative = 0.0
+    # Cost mode: outside the lethal region the cost decays as 252 exp(-k (d - r_inscribed)) with k this
+    # factor (1/m) and d the nearest an obstacle may be, and is 0 beyond inflation_radius_m (Nav2's
+    # inflation layer, whose defaults these are).
+    cost_scaling_factor: Positive = 10.0
+    inflation_radius_m: Positive = 0.55
     # Candidates are SDC 1-4: a phantom or a stray echo seen a few times. Glass the robot drives past
     # climbs into the hundreds within seconds (see docs/planner.md), so only OBSTACLE blocks by default;
     # a blocking candidate near a goal made the env1 demo fail with goal_blocked.
@@ -352,6 +424,19 @@ class DaemonConfig(_Section, frozen=True):
     mission_timeout_s: Positive = 600.0
     motion_threshold_m: NonNegative = 0.01
     motion_threshold_rad: NonNegative = 0.01
+    # A plan that fails in a way the map may undo (start or goal in fresh obstacles, no way through
+    # now) holds the robot and is retried as the map changes; the mission fails after this long.
+    plan_retry_s: NonNegative = 15.0
+    # Obstacle cells blocked this long are established: a goal in them (or in their lethal band) is
+    # refused at once rather than waited for (glassbot/replanning.py).
+    established_obstacle_s: NonNegative = 1.0
+    # The control socket (glassbot/control.py): at this many connections a new one closes the one
+    # idle longest (so `glassbot stop` always gets in); kept below LimitNOFILE minus a reserve.
+    control_max_connections: Annotated[int, msgspec.Meta(ge=1)] = 64
+    # A connection that sends no request for this long is closed (subscribers, e.g. `goto --wait`, are not).
+    control_idle_timeout_s: Positive = 30.0
+    # A subscriber that leaves this many bytes of events unread (about a minute of status) is dropped.
+    control_send_buffer_bytes: Annotated[int, msgspec.Meta(ge=4096)] = 256 * 1024
     # A saved map to start from (`glassbot map save PATH`: PATH, PATH.yaml or PATH.npz); None: a new map
     # whose frame is the odometry frame at the first connection.
     map: str | None = None
@@ -369,17 +454,49 @@ class SimConfig(_Section, frozen=True):
     base_port: Annotated[int, msgspec.Meta(ge=0, le=65535)] = 8101
 
 
+class FoxgloveConfig(_Section, frozen=True):
+    """The live view: a Foxglove WebSocket server inside the daemon."""
+
+    enabled: bool = False
+    # Localhost only by default: a remote operator comes through an SSH tunnel (docs/operations.md).
+    host: str = "127.0.0.1"
+    port: Annotated[int, msgspec.Meta(ge=0, le=65535)] = 8765  # 0: any free port (it is logged)
+
+
+class RecordConfig(_Section, frozen=True):
+    """MCAP recordings of the live channels and of the raw device bytes (`glassbot replay` reads them)."""
+
+    # A directory (a new timestamped file per start) or a file ending in .mcap; None: no recording.
+    path: str | None = None
+    # A file that reaches this size is closed and the next one opened.
+    max_file_mb: Positive = 512.0
+    # Written data is at most this old when the daemon is killed (a chunk is closed and flushed).
+    flush_interval_s: Positive = 1.0
+
+
+class VizConfig(_Section, frozen=True):
+    foxglove: FoxgloveConfig = msgspec.field(default_factory=FoxgloveConfig)
+    record: RecordConfig = msgspec.field(default_factory=RecordConfig)
+    # /map, /glass, /path go out this often (a map is large).
+    map_period_s: Positive = 1.0
+    # /scan at most this often (0: every scan). A viewer needs no 25 Hz, and each LaserScan costs the
+    # loop ~0.3 ms while a viewer listens; a recording keeps every scan's bytes on /raw/lidar anyway.
+    scan_period_s: NonNegative = 0.1
+
+
 class Config(_Section, frozen=True):
     version: Literal[1] = 1
     lidar: LidarConfig = msgspec.field(default_factory=LidarConfig)
     base: BaseConfig = msgspec.field(default_factory=BaseConfig)
     mapper: MapperConfig = msgspec.field(default_factory=MapperConfig)
+    robot: RobotConfig = msgspec.field(default_factory=RobotConfig)
     planner: PlannerConfig = msgspec.field(default_factory=PlannerConfig)
     follower: FollowerConfig = msgspec.field(default_factory=FollowerConfig)
     safety: SafetyConfig = msgspec.field(default_factory=SafetyConfig)
     localization: LocalizationConfig = msgspec.field(default_factory=LocalizationConfig)
     daemon: DaemonConfig = msgspec.field(default_factory=DaemonConfig)
     sim: SimConfig = msgspec.field(default_factory=SimConfig)
+    viz: VizConfig = msgspec.field(default_factory=VizConfig)
 
 
 _MSGSPEC_ERROR = re.compile(r"^(?P<what>.*?)(?: - at `(?P<path>[^`]*)`)?$", re.DOTALL)

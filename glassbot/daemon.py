@@ -6,16 +6,16 @@ safety checks and the follower's command to the base. Device links, the control 
 safety and the follower live in their own modules beside this one; this file ties them together.
 
 Frames: the map frame is the odometry frame of the first connection to the base (the robot starts
-at (0, 0, 0)). The pose the daemon maps and drives with is odometry corrected by matching each scan
-against the map (glassbot/localization/): `localizer.correction` is map ← odometry. After a reconnect
-the new odometry is chained onto the last known pose, and the next scans search wider (the robot may
-have rolled on while the link was down) before anything is mapped again.
+at (0, 0, 0)), or that of a saved map the daemon starts on (`daemon.map`). The pose the daemon maps
+and drives with is odometry corrected by matching each scan against the map (glassbot/localization/);
+after a reconnect of either device the next scans are searched for wider before anything is mapped.
+The pose and map part of a step is `mapping_pipeline.MapPipeline`, which `glassbot replay` runs again
+offline.
 """
 
 from __future__ import annotations
 
 import asyncio
-import functools
 import math
 import os
 import signal
@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from glassbot import control, goals, log, mapper, planner, safety
+from glassbot import control, goals, log, mapper, planner, safety, viz
 from glassbot.backoff import Backoff
 from glassbot.config import Config
 from glassbot.drivers.aria_p3dx import P3dx
@@ -35,11 +35,12 @@ from glassbot.drivers.sick_lms100 import Lms100
 from glassbot.follower import Follower
 from glassbot.links import DeviceLink
 from glassbot.localization import PoseEstimator
-from glassbot.mapper import mapset
+from glassbot.mapper import mapset, mirror
+from glassbot.mapping_pipeline import MapPipeline
+from glassbot.mapsnapshot import MapSnapshot
 from glassbot.mission import FailReason, Mission, MissionState
-from glassbot.pose_buffer import PoseBuffer
-from glassbot.resume import resume
-from glassbot.sdnotify import Notifier
+from glassbot.replanning import ObstacleAge, Outcome, PlanRetry, is_final
+from glassbot.sdnotify import Heartbeat, Notifier, keep_alive
 from glassbot.types import LaserScan, Odometry, Pose2D, wrap_angle
 
 _log = log.get_logger(__name__)
@@ -53,6 +54,7 @@ STATUS_INTERVAL_S = 0.25
 def warm_up(cfg: Config) -> None:
     """Compile every numba kernel a step uses before the loop runs: compiling one inside the loop
     (seconds on a cold cache) would leave the robot on a stale command and the map behind."""
+    mirror.compile_kernels()
     grid = mapper.GridSpec.around(0.0, 0.0, 6.0, 6.0, cfg.mapper.resolution_m)
     m = mapper.make_mapper(grid, cfg.mapper)
     ranges = np.full(1081, 2.0, dtype=np.float32)
@@ -66,35 +68,24 @@ def warm_up(cfg: Config) -> None:
         m.classify(out=classes)
         loc.update_map(scan, pose, m, classes)
     loc.warm_up(scan, classes)  # the wide and the global searches
-    p = planner.plan(classes, (0.0, 0.0), (-1.0, 0.5), grid=grid, config=cfg.planner)
+    p = planner.plan(classes, (0.0, 0.0), (-1.0, 0.5), grid=grid, config=cfg.planner, robot=cfg.robot)
     p.blocked_by(classes, begin=0)
+    ObstacleAge(grid.shape).update(planner.blocked_cells(classes, cfg.planner), 0.0)
 
 
 class Daemon:
     def __init__(self, cfg: Config, socket_path: Path | None = None, state_dir: Path | None = None) -> None:
         self.cfg = cfg
-        mc, dc, sc = cfg.mapper, cfg.daemon, cfg.safety
+        dc, sc = cfg.daemon, cfg.safety
         # A saved map to start from (its grid is the map frame); MapFileError when it cannot be read.
         self.start_map = mapset.load_map(Path(dc.map)) if dc.map else None
-        self.grid = (
-            self.start_map.grid
-            if self.start_map is not None
-            else mapper.GridSpec.around(0.0, 0.0, mc.width_m, mc.height_m, mc.resolution_m)
-        )
-        self.mapper = mapper.make_mapper(self.grid, mc)
-        # What the laser sees under D_min, which the paper's mapper drops, and what the safety box sees
-        # while the robot stands (when the paper's mapper maps nothing): the planner must know it.
-        near_m = max(mc.d_min_m, safety.ROBOT_FRONT_M + sc.stopping_distance_m)
-        self.near = mapper.NearRangeObstacles(self.grid, near_m, sc.near_range_hits)
-        self.classes = self.mapper.classify()
-        self.motion = mapper.MotionGate(
-            dc.motion_threshold_m, dc.motion_threshold_rad, mc.moved_counts_rotation
-        )
-        self.localizer = PoseEstimator(self.grid, cfg.localization, cfg.lidar.mount, mc.d_min_m, mc.d_max_m)
+        self.pipeline = MapPipeline(cfg, None if self.start_map is None else self.start_map.grid)
+        # The pipeline's parts under the names the rest of the daemon (and its tests) read.
+        p = self.pipeline
+        self.grid, self.mapper, self.near, self.classes = p.grid, p.mapper, p.near, p.classes
+        self.poses, self.localizer = p.poses, p.localizer
         if self.start_map is not None:
-            resume(
-                self.start_map, self.mapper, self.near, self.localizer, self.classes, initial=dc.initial_pose
-            )
+            p.resume(self.start_map, dc.initial_pose)
             _log.info("starting on a saved map", map=dc.map, state=str(self.localizer.state))
         if dc.goals_file:
             try:
@@ -102,14 +93,16 @@ class Daemon:
             except goals.GoalsError as err:  # `goto --goal` says so too; the daemon runs on
                 _log.error("the goals file cannot be used", error=str(err))
         self.follower = Follower(cfg.follower)
-        self.poses = PoseBuffer()
         self.mission: Mission | None = None
         self.plan: planner.Plan | None = None
+        self.obstacle_age = ObstacleAge(self.grid.shape)  # how long each cell has been blocked
+        self._retry = PlanRetry(dc.plan_retry_s)  # the mission's wait for a plan
         self._path_xy: tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]] = (np.zeros(0), np.zeros(0))
         self.hold: safety.Hold | None = safety.Hold.NO_SCAN
         state = state_dir or (Path(dc.state_dir) if dc.state_dir else None)
         self.state_dir = state or Path(os.environ.get("STATE_DIRECTORY", "/var/lib/glassbot").split(":")[0])
         self.notifier = Notifier()
+        self.heartbeat = Heartbeat()  # the mission loop's: the systemd watchdog is pinged while it beats
         self.stopping = asyncio.Event()
         self.scans = 0
         # Seconds from a scan's arrival to the command it led to (the last 1000 scans).
@@ -120,10 +113,7 @@ class Daemon:
         self._scan_ready = asyncio.Event()
         self._odometry: Odometry | None = None
         self._odometry_arrival: float | None = None
-        self._last_odo_pose: Pose2D | None = None  # in the map frame
-        self._odo_session: P3dx | None = None
-        self._odo_offset = Pose2D()  # odometry frame ← the current connection's (chained across them)
-        self._lidar_session: Lms100 | None = None
+        self._last_odo_pose: Pose2D | None = None  # in the odometry frame
         self._last_replan = -math.inf
         # The safety box held the robot: plan again from where it stands (at most every
         # REPLAN_MIN_INTERVAL_S), even when the old path is not blocked by the planner's rule.
@@ -131,16 +121,18 @@ class Daemon:
         self._last_tick: float | None = None
         self.last_command = (0.0, 0.0)
         self._commanded_at = 0.0
+        # The live view and the recorder (a stand-in that does nothing when both are off).
+        self.viz = viz.open_viz(cfg)
         self.lidar: DeviceLink[Lms100, LaserScan] = DeviceLink(
             "lidar",
-            lambda: Lms100.from_config(cfg.lidar),
+            lambda: Lms100.from_config(cfg.lidar, on_raw=self.viz.tap("lidar")),
             lambda dev: dev.scans(),
             self._on_scan,
             Backoff(sc.reconnect_initial_s, sc.reconnect_max_s),
         )
         self.base: DeviceLink[P3dx, Odometry] = DeviceLink(
             "base",
-            lambda: P3dx.from_config(cfg.base),
+            lambda: P3dx.from_config(cfg.base, on_raw=self.viz.tap("base")),
             lambda dev: dev.odometry(),
             self._on_odometry,
             Backoff(sc.reconnect_initial_s, sc.reconnect_max_s),
@@ -153,25 +145,30 @@ class Daemon:
                 "mission.start": self._rpc_start,
                 "mission.abort": self._rpc_abort,
                 "map.save": self._rpc_map_save,
+                "map.get": self._rpc_map_get,
                 "pose.set": self._rpc_pose_set,
             },
+            control.Limits.from_config(dc),
         )
 
     # ---- the loop ---------------------------------------------------------------------------------
 
     async def run(self) -> None:
         """Until SIGTERM/SIGINT (or `stopping` is set): then zero velocity, the map saved, devices closed."""
+        # First: beside a running daemon (control_socket.SocketInUse) nothing may start, nor be saved.
+        await self.control.start()
         loop = asyncio.get_running_loop()
         for sig in (signal.SIGTERM, signal.SIGINT):
             loop.add_signal_handler(sig, self.stopping.set)
         try:
-            await self.control.start()
+            self.viz.start()
             async with asyncio.TaskGroup() as tg:
                 tasks = [
                     tg.create_task(self.lidar.run()),
                     tg.create_task(self.base.run()),
                     tg.create_task(self._announce()),
                     tg.create_task(self._publish_status()),
+                    tg.create_task(self.viz.run(self)),
                     tg.create_task(self._mission_loop()),
                 ]
                 await self.stopping.wait()
@@ -188,11 +185,13 @@ class Daemon:
             self.notifier.stopping()
             await self._save_map_quietly()
             await self.control.close()
+            self.viz.close()
             self.notifier.close()
             _log.info("stopped")
 
     async def _mission_loop(self) -> None:
         while True:
+            self.heartbeat.beat()
             try:
                 async with asyncio.timeout(self.cfg.safety.stale_scan_periods * self._scan_period):
                     await self._scan_ready.wait()
@@ -205,6 +204,7 @@ class Daemon:
             await self.step(self._scan)
             # Until the command was handed to the base (its VEL/RVEL pacing is the manual's, not ours).
             self.latencies.append(self._commanded_at - arrival)
+            self.viz.scan(self._scan)
 
     async def step(self, scan: LaserScan) -> None:
         """One scan through the pipeline: pose → map → plan → safety → command."""
@@ -212,28 +212,19 @@ class Daemon:
         now = time.monotonic()
         dt = min(0.2, now - self._last_tick) if self._last_tick is not None else self._scan_period
         self._last_tick = now
-        # 1. Pose at scan time: odometry corrected by matching the scan against the map; the sensor's
-        # pose through the lidar mount (Eq. 1).
-        odom = self.poses.pose_at(scan.stamp)
-        if odom is None:
+        # 1-2. Pose at scan time, the mapper's update and the cell classes the planner and safety read.
+        mapped = self.pipeline.update(scan)
+        if mapped is None:
             await self._hold(
                 safety.Hold.NO_ODOMETRY if self._odometry is None else safety.Hold.STALE_ODOMETRY
             )
             return
-        located = self.localizer.locate(scan, odom)
-        if not located.trusted:  # relocalising after an outage: map nothing, drive nowhere
+        if not mapped.trusted:  # relocalising after an outage: nothing mapped, the robot waits
             await self._hold(safety.Hold.LOCALIZING)
             return
-        robot = located.pose
-        sensor = mapper.sensor_pose(robot, self.cfg.lidar.mount)
-        # 2. WDC/SDC update (Algorithms 1-2), then the cell classes the planner and safety read,
-        # with the close-range obstacles the paper's mapper cannot see. Motion is what the wheels say.
-        self.mapper.update(scan, sensor, self.motion(odom))
-        if self.near.update(scan, sensor):
-            _log.debug("close-range obstacle", cells=int(self.near.blocked.size))
-        self.mapper.classify(out=self.classes)
-        self.localizer.update_map(scan, sensor, self.mapper, self.classes)
-        self.near.mark(self.classes)
+        self.viz.mapped(mapped)  # before any await: a recording must name every scan the map took
+        robot = mapped.robot
+        self.obstacle_age.update(planner.blocked_cells(self.classes, self.cfg.planner), now)
 
         mission = self.mission
         if mission is None or not mission.state.active:
@@ -243,9 +234,14 @@ class Daemon:
         if mission.elapsed(now) > self.cfg.daemon.mission_timeout_s:
             await self._end(MissionState.FAILED, FailReason.TIMEOUT, "the mission took too long")
             return
-        # 3. Replan when the map blocks the path ahead or the robot left it.
-        if self._needs_replan(pose) and not self._replan(pose):
+        # 3. Replan when the map blocks the path ahead or the robot left it; without a plan, hold.
+        outcome = self._replan(pose) if self._needs_replan(pose) else None
+        if outcome is Outcome.FAILED:
             await self._end(MissionState.FAILED, mission.reason, mission.detail)
+            return
+        if self.plan is None:
+            self.follower.reset_motion()
+            await self._hold(safety.Hold.NO_PLAN)
             return
         # 4. Safety first, then the follower.
         hold = self._stale(now)
@@ -281,14 +277,15 @@ class Daemon:
 
     def pose(self) -> Pose2D | None:
         """The robot's latest pose in the map frame (the latest odometry, corrected)."""
-        latest = self.poses.latest()
-        return None if latest is None else self.localizer.correction.compose(latest[1])
+        return self.pipeline.pose()
 
     def _needs_replan(self, pose: Pose2D) -> bool:
-        if self.plan is None:
+        if self.plan is None and self._retry.waiting_since is None:
             return True
         if time.monotonic() - self._last_replan < REPLAN_MIN_INTERVAL_S:
             return False
+        if self.plan is None:
+            return True
         if self._replan_now:
             return True
         progress, off_path = self._progress(pose)
@@ -301,25 +298,37 @@ class Daemon:
         i = int(np.argmin(d2))
         return i, math.sqrt(float(d2[i]))
 
-    def _replan(self, pose: Pose2D) -> bool:
-        """Plan from `pose`; on failure the mission is marked failed (with the planner's reason)."""
+    def _replan(self, pose: Pose2D) -> Outcome:
+        """Plan from `pose`. A failure the map may undo leaves the mission waiting without a plan
+        (glassbot/replanning.py); a final one, or a wait too long, marks it failed with the reason."""
         mission = self.mission
         assert mission is not None
-        self._last_replan = time.monotonic()
-        self._replan_now = False
         mission.state = MissionState.PLANNING
         try:
-            new = planner.plan(
-                self.classes, (pose.x, pose.y), mission.goal, grid=self.grid, config=self.cfg.planner
-            )
+            new = self._plan(pose, mission.goal)
         except planner.PlanError as err:
-            reason = {
-                planner.Unreachable: FailReason.UNREACHABLE,
-                planner.GoalBlocked: FailReason.GOAL_BLOCKED,
-                planner.StartBlocked: FailReason.START_BLOCKED,
-            }.get(type(err), FailReason.OUTSIDE_MAP)
-            mission.reason, mission.detail = str(reason), str(err)
-            return False
+            return self._no_plan(mission, err)
+        self._follow(new)
+        return Outcome.PLANNED
+
+    def _plan(self, pose: Pose2D, goal: tuple[float, float]) -> planner.Plan:
+        """A path on the current map; planner.PlanError when there is none. Changes nothing."""
+        return planner.plan(
+            self.classes,
+            (pose.x, pose.y),
+            goal,
+            grid=self.grid,
+            config=self.cfg.planner,
+            robot=self.cfg.robot,
+        )
+
+    def _follow(self, new: planner.Plan) -> None:
+        """Drive the current mission along `new`."""
+        mission = self.mission
+        assert mission is not None
+        now = self._last_replan = time.monotonic()
+        self._replan_now = False
+        waited = self._retry.planned(now)
         if self.plan is not None:
             mission.replans += 1
         self.plan = new
@@ -327,9 +336,37 @@ class Daemon:
         self.follower.set_path(list(new.waypoints))
         mission.state = MissionState.DRIVING
         _log.info(
-            "planned", waypoints=len(new.waypoints), length_m=round(new.length_m, 2), replans=mission.replans
+            "planned",
+            waypoints=len(new.waypoints),
+            length_m=round(new.length_m, 2),
+            replans=mission.replans,
+            **({"waited_s": round(waited, 2)} if waited else {}),
         )
-        return True
+
+    def _final(self, err: planner.PlanError, now: float) -> bool:
+        """Whether waiting for the map cannot help (glassbot/replanning.py)."""
+        blockers = err.blockers if isinstance(err, planner.GoalBlocked) else ()
+        established = self.obstacle_age.established(blockers, now, self.cfg.daemon.established_obstacle_s)
+        return is_final(err, goal_established=established)
+
+    def _no_plan(self, mission: Mission, err: planner.PlanError) -> Outcome:
+        now = self._last_replan = time.monotonic()
+        self._replan_now = False
+        first = self._retry.waiting_since is None
+        outcome = self._retry.failed(err, now, final=self._final(err, now))
+        self.plan = None  # the old path is what failed: nothing to follow
+        if outcome is Outcome.FAILED:
+            waited = self._retry.waited(now)
+            mission.reason = str(_fail_reason(err))
+            mission.detail = f"{err} (no plan for {waited:.0f} s)" if waited else str(err)
+        elif first:
+            _log.warning(
+                "no plan: holding the robot, waiting for the map to change",
+                reason=str(_fail_reason(err)),
+                error=str(err),
+                give_up_after_s=self._retry.limit_s,
+            )
+        return outcome
 
     def _stale(self, now: float) -> safety.Hold | None:
         fresh = safety.Freshness(self._scan_arrival, self._scan_period, self._odometry_arrival, SIP_PERIOD_S)
@@ -338,9 +375,10 @@ class Daemon:
     def _obstacle_ahead(self, scan: LaserScan, pose: Pose2D, v: float) -> safety.Hold | None:
         sc = self.cfg.safety
         reach = self.follower.distance_to_target(pose)  # the robot turns (or stops) there
-        if safety.beam_ahead(sc, scan, self.cfg.lidar.mount, v, reach=reach):
+        robot = self.cfg.robot
+        if safety.beam_ahead(sc, scan, self.cfg.lidar.mount, v, robot=robot, reach=reach):
             return safety.Hold.OBSTACLE_AHEAD
-        if safety.mapped_obstacle_ahead(sc, self.classes, self.grid, pose, v, reach=reach):
+        if safety.mapped_obstacle_ahead(sc, self.classes, self.grid, pose, v, robot=robot, reach=reach):
             return safety.Hold.MAPPED_OBSTACLE_AHEAD
         return None
 
@@ -387,11 +425,6 @@ class Daemon:
 
     def _on_scan(self, scan: LaserScan) -> None:
         arrival = time.monotonic()
-        device = self.lidar.device
-        if device is not self._lidar_session:
-            if self._lidar_session is not None:  # scans were missed: search wider before mapping
-                self.localizer.relocalize("the laser reconnected")
-            self._lidar_session = device
         if self._scan_arrival is not None:
             # The period as the host sees it (a simulator may run faster than real time).
             self._scan_period = 0.9 * self._scan_period + 0.1 * min(
@@ -402,21 +435,11 @@ class Daemon:
         self._scan_ready.set()
 
     def _on_odometry(self, odo: Odometry) -> None:
-        device = self.base.device
-        if device is not self._odo_session:
-            # A new connection counts odometry from zero again. The robot was held still while the
-            # link was down, so its new origin is where the old session last saw it: the map frame
-            # carries on, and the map stays valid.
-            self._odo_session = device
-            if self._last_odo_pose is not None:
-                self._odo_offset = self._last_odo_pose.compose(odo.pose.inverse())
-                _log.info("odometry continues across the reconnect", at=str(self._last_odo_pose))
-                # The robot may have rolled on its last setpoint until its watchdog stopped it.
-                self.localizer.relocalize("the base reconnected")
-        pose = self._odo_offset.compose(odo.pose)
+        # A new connection counts from zero again: the pipeline chains it onto the last pose.
+        pose = self.pipeline.add_odometry(self.base.device, odo)
+        self.viz.odometry(odo, pose, self.pipeline.frames.offset)
         self._odometry = odo
         self._odometry_arrival = time.monotonic()
-        self.poses.add(odo.stamp, pose)
         if self.mission is not None and self.mission.state.active and self._last_odo_pose is not None:
             self.mission.driven_m += pose.distance_to(self._last_odo_pose)
         self._last_odo_pose = pose
@@ -428,15 +451,25 @@ class Daemon:
 
     async def _rpc_start(self, params: dict[str, Any]) -> dict[str, Any]:
         goal = self._goal_of(params)
+        pose = self.pose()
+        # Plan first when we know where we are: a goal inside a wall is refused in the reply, and a
+        # refused goal leaves the running mission driving.
+        try:
+            first = None if pose is None else self._plan(pose, goal)
+        except planner.PlanError as err:
+            if self._final(err, time.monotonic()):
+                _log.warning(
+                    "mission refused", goal=list(goal), reason=str(_fail_reason(err)), detail=str(err)
+                )
+                raise control.RequestError(control.REFUSED, f"{_fail_reason(err)}: {err}") from None
+            first = None  # out of reach now, not for good: the mission waits for the map
         if self.mission is not None and self.mission.state.active:
             self.mission.finish(MissionState.ABORTED, "replaced", "a new mission was started")
         mission = self.mission = Mission(goal=goal)
         self.plan = None
-        pose = self.pose()
-        # Plan at once when we know where we are, so a goal inside a wall is refused in the reply.
-        if pose is not None and not self._replan(pose):
-            mission.finish(MissionState.FAILED, mission.reason, mission.detail)
-            raise control.RequestError(control.REFUSED, f"{mission.reason}: {mission.detail}")
+        self._retry = PlanRetry(self.cfg.daemon.plan_retry_s)
+        if first is not None:
+            self._follow(first)
         with log.bind(mission=mission.id):
             _log.info("mission started", goal=list(goal))
         return mission.summary()
@@ -472,16 +505,16 @@ class Daemon:
         return mission.summary()
 
     async def _rpc_map_save(self, params: dict[str, Any]) -> dict[str, Any]:
-        path = params.get("path")
-        if not isinstance(path, str) or not path:
-            raise control.RequestError(
-                control.INVALID_PARAMS, "map.save needs {'path': 'file stem or .yaml'}"
-            )
+        """Written on the daemon's side (its /tmp is private): `glassbot map save` uses map.get."""
+        path = control.params_path(params)
         try:
-            written = await self.save_map(Path(path))
+            written = await self.save_map(path)
         except OSError as err:
             raise control.RequestError(control.REFUSED, f"cannot write the map: {err}") from None
         return {"written": [str(p) for p in written]}
+
+    async def _rpc_map_get(self, params: dict[str, Any]) -> dict[str, Any]:
+        return await asyncio.to_thread(self.map_snapshot().to_wire)
 
     def status(self) -> dict[str, Any]:
         pose = self.pose()
@@ -498,6 +531,7 @@ class Daemon:
             "latency_ms": _percentiles(self.latencies),
             "lidar": self.lidar.status(),
             "base": self.base.status(),
+            "control": self.control.counters(),
         }
 
     async def _publish_status(self) -> None:
@@ -506,30 +540,25 @@ class Daemon:
             await asyncio.sleep(STATUS_INTERVAL_S)
 
     async def _announce(self) -> None:
-        """READY=1 once both devices are up; WATCHDOG=1 only while their data is fresh."""
+        """READY=1 once both devices are up; WATCHDOG=1 while the mission loop goes round (a device
+        that is down is held for and reconnected, not a reason for systemd to kill the daemon)."""
         await self.lidar.up.wait()
         await self.base.up.wait()
         self.notifier.ready("lidar and base connected; control socket listening")
         _log.info("ready", socket=str(self.control.path))
         interval = Notifier.watchdog_interval()
-        while interval is not None:
-            if self._stale(time.monotonic()) is None:
-                self.notifier.watchdog()
-            await asyncio.sleep(interval)
+        if interval is not None:
+            await keep_alive(self.notifier, self.heartbeat, interval)
 
     # ---- the map ------------------------------------------------------------------------------------
 
+    def map_snapshot(self) -> MapSnapshot:
+        classes, layers = self.pipeline.snapshot()
+        return MapSnapshot(self.grid, classes, layers, self.cfg.planner.candidates_blocked, self.pose())
+
     async def save_map(self, path: Path) -> list[Path]:
         """A snapshot of the map, written in a thread (fsync takes long enough to stall the loop)."""
-        classes = self.classes.copy()
-        layers = {name: np.array(layer, copy=True) for name, layer in self.mapper.layers().items()}
-        layers["near_hits"] = self.near.hits.copy()
-        layers.update(self.localizer.layers())
-        blocked = self.cfg.planner.candidates_blocked
-        pose = self.pose()
-        return await asyncio.to_thread(
-            functools.partial(write_map, path, self.grid, classes, layers, blocked, pose=pose)
-        )
+        return await asyncio.to_thread(self.map_snapshot().write, path)
 
     async def _save_map_quietly(self) -> None:
         try:
@@ -538,6 +567,14 @@ class Daemon:
             _log.error("could not save the map", error=str(err), dir=str(self.state_dir))
             return
         _log.info("map saved", files=[str(p) for p in written])
+
+
+def _fail_reason(err: planner.PlanError) -> FailReason:
+    return {
+        planner.Unreachable: FailReason.UNREACHABLE,
+        planner.GoalBlocked: FailReason.GOAL_BLOCKED,
+        planner.StartBlocked: FailReason.START_BLOCKED,
+    }.get(type(err), FailReason.OUTSIDE_MAP)
 
 
 def _percentiles(samples: deque[float]) -> dict[str, float] | None:

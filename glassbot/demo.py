@@ -49,6 +49,7 @@ class DemoResult:
     heading_error_deg: float | None
     map_files: list[str]
     picture: str | None
+    recording: list[str]
 
     def summary(self) -> dict[str, Any]:
         return msgspec.to_builtins(self)  # type: ignore[no-any-return]
@@ -105,6 +106,7 @@ async def demo(
             rate=rate,
             seed=seed,
             mount=cfg.lidar.mount,
+            robot=cfg.robot,
             base_pty=run_dir / "p3dx",
             odometry_noise=odometry,
         )
@@ -113,13 +115,23 @@ async def demo(
             daemon = Daemon(dcfg, socket_path=run_dir / "control.sock", state_dir=out_dir)
             goal = sim.world_to_odometry(goal_pose.x, goal_pose.y)
             runner = asyncio.create_task(daemon.run())
+            follow = asyncio.create_task(run_mission(daemon, goal, timeout_s + 30.0, on_status))
             try:
-                status = await run_mission(daemon, goal, timeout_s + 30.0, on_status)
+                # A daemon that cannot start (a live-view port in use) ends the demo with its error.
+                await asyncio.wait({runner, follow}, return_when=asyncio.FIRST_COMPLETED)
+                if not follow.done():
+                    follow.cancel()
+                    runner.result()
+                status = await follow
                 error = await settled_pose_error(daemon, sim)
             finally:
                 daemon.stopping.set()
-                with contextlib.suppress(Exception):
+                # A daemon that does not stop in time is reported; one that failed (its map not
+                # saved, say) raises here, not silently.
+                try:
                     await asyncio.wait_for(runner, 15.0)
+                except TimeoutError:
+                    _log.error("the daemon did not stop within 15 s")
             mission = status["mission"]
             picture = await asyncio.to_thread(draw, out_dir / "demo.png", sim, daemon, mission)
             return DemoResult(
@@ -136,6 +148,7 @@ async def demo(
                 heading_error_deg=None if error is None else round(error[1], 3),
                 map_files=[str(out_dir / f"map.{ext}") for ext in ("yaml", "pgm", "npz")],
                 picture=None if picture is None else str(picture),
+                recording=daemon.viz.files,
             )
 
 

@@ -2,10 +2,13 @@
 
 The saved grid is the map frame: the ROS YAML's origin places it, the `.npz` holds the counters
 (restored into the mapper, the close-range layer and the matcher's echo statistics) and the robot's
-pose when the map was saved. The robot's pose in it at start is, in this order: `daemon.initial_pose`,
-the saved pose, or a search of the map's free space; a given pose is searched around as after an
-outage (the robot may have been pushed a little), and ``glassbot pose set X Y THETA`` gives one
-at any time.
+pose when the map was saved. Not all of a mapper's state is saved (the glass-aware mapper's pane
+hypotheses, scan counts and RSSI statistics are not), so the saved map's obstacle cells stay
+obstacles (`prior`), as its SDC would: the world is static (the paper's assumption 3).
+
+The robot's pose in it at start is, in this order: `daemon.initial_pose`, the saved pose, or a
+search of the map's free space; a given pose is searched around as after an outage (the robot may
+have been pushed a little), and ``glassbot pose set X Y THETA`` gives one at any time.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ from glassbot import log
 from glassbot.config import Goal
 from glassbot.localization import PoseEstimator
 from glassbot.mapper.glass_aware import GlassAwareMapper
+from glassbot.mapper.grid import CellClass
 from glassbot.mapper.mapset import SavedMap
 from glassbot.mapper.near import NearRangeObstacles
 from glassbot.mapper.restore import restore_mapper
@@ -40,13 +44,16 @@ def resume(
     classes: npt.NDArray[np.int8],
     *,
     initial: Goal | None,
-) -> None:
+) -> npt.NDArray[np.int64]:
     """The saved map's layers into fresh mapper, close-range layer and matcher (on `saved.grid`), the
-    classes computed from them into `classes`, and the search for the robot's pose begun."""
+    classes computed from them into `classes`, and the search for the robot's pose begun; returns the
+    saved map's obstacle cells (flat indices), to be marked in the classes after every update."""
     missing = restore_mapper(mapper, saved.layers)
     if "near_hits" in saved.layers and saved.layers["near_hits"].shape == saved.grid.shape:
         near.restore(saved.layers["near_hits"])
+    prior = np.flatnonzero(saved.classes.reshape(-1) == CellClass.OBSTACLE)
     mapper.classify(out=classes)
+    mark(classes, prior)
     localizer.restore(saved.layers, mapper, classes)
     near.mark(classes)
     if missing:
@@ -58,3 +65,10 @@ def resume(
         localizer.set_pose(saved.pose, Pose2D(), "the pose saved with the map")
     else:
         localizer.search_globally(classes, "the map names no pose and none is configured")
+    return prior
+
+
+def mark(classes: npt.NDArray[np.int8], cells: npt.NDArray[np.int64]) -> None:
+    """OBSTACLE at the flat indices `cells` of a [row, col] class map (in place)."""
+    if cells.size:
+        classes.reshape(-1)[cells] = CellClass.OBSTACLE

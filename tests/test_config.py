@@ -96,6 +96,23 @@ def test_errors_name_the_file_and_the_path(tmp_path: Path, text: str, message: s
     assert str(info.value).startswith(str(tmp_path / message))
 
 
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("base:\n  port: 'tcp://'\n", "$.base: 'tcp://': expected tcp://host[:port]"),
+        ("base:\n  port: 'tcp://x:99999'\n", "$.base: 'tcp://x:99999': Port out of range"),
+        ("base:\n  host_baud: 1234\n", "$.base: host_baud must be 0 or one of [9600,"),
+    ],
+)
+def test_a_base_the_driver_cannot_use_is_a_config_error(tmp_path: Path, text: str, message: str) -> None:
+    # Before, the daemon retried such a base forever; now a driver's ValueError would crash it.
+    path = tmp_path / "glassbot.yaml"
+    path.write_text(text)
+    with pytest.raises(config.ConfigError) as info:
+        config.load(path)
+    assert str(info.value).startswith(f"{path}: {message}")
+
+
 def test_missing_file(tmp_path: Path) -> None:
     with pytest.raises(config.ConfigError, match="no such file"):
         config.load(tmp_path / "nope.yaml")
@@ -221,8 +238,8 @@ def test_daemon_refuses_an_infinite_grid_before_it_starts(
 @pytest.mark.parametrize(
     ("text", "size"),
     [
-        ("mapper: {resolution_m: 0.005}\n", "10.4 GiB"),  # 10000 x 10000 cells
-        ("mapper: {width_m: 10000, height_m: 10000}\n", "464 GiB"),
+        ("mapper: {resolution_m: 0.005}\n", "17.9 GiB"),  # 10000 x 10000 cells
+        ("mapper: {width_m: 10000, height_m: 10000}\n", "795 GiB"),
         ("mapper: {resolution_m: 1.0e-300, width_m: 1.0e+300}\n", "more than any memory"),
     ],
 )
@@ -238,7 +255,7 @@ def test_a_grid_too_large_for_memory_is_refused_with_its_size(
 
 
 def test_max_grid_mib_raises_the_cap() -> None:
-    cfg = config.from_mapping({"mapper": {"resolution_m": 0.005, "max_grid_mib": 16384}})
+    cfg = config.from_mapping({"mapper": {"resolution_m": 0.005, "max_grid_mib": 32768}})
     assert cfg.mapper.grid_shape() == (10000, 10000)
 
 

@@ -15,12 +15,12 @@ import time
 from collections.abc import AsyncIterator, Awaitable, Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import msgspec
 import numpy as np
 import pytest
 
-from glassbot import planner
 from glassbot.config import Config
 from glassbot.control_client import ControlClient, ControlError
 from glassbot.daemon import Daemon, warm_up
@@ -29,6 +29,7 @@ from glassbot.mapper import CellClass
 from glassbot.mapper.mapfile import load_layers, load_ros_map
 from glassbot.mapper.mapset import load_map
 from glassbot.sim.p3dx_emulator import P3dxFirmware
+from glassbot.sim.robot import SimRobot
 from glassbot.sim.runner import Endpoints, Simulation, SimulationThread
 from glassbot.sim.world import World
 from glassbot.types import Pose2D
@@ -40,6 +41,7 @@ pytestmark = pytest.mark.timeout(180)
 
 MISSION_TIMEOUT_S = 120.0
 GLASS_DOOR = Path(__file__).parent / "worlds" / "glass_door.yaml"
+ALCOVE = Path(__file__).parent / "worlds" / "alcove.yaml"
 
 
 @dataclass
@@ -79,6 +81,7 @@ async def rig(
     device_lost_timeout_s: float = 10.0,
     world: str | Path = "env1",
     mission_timeout_s: float = MISSION_TIMEOUT_S,
+    plan_retry_s: float = 15.0,
     **daemon: object,
 ) -> AsyncIterator[Rig]:
     """Both emulators behind fault proxies and a daemon on them; `daemon` changes its daemon config."""
@@ -93,7 +96,7 @@ async def rig(
         cfg = msgspec.structs.replace(
             cfg,
             safety=msgspec.structs.replace(cfg.safety, device_lost_timeout_s=device_lost_timeout_s),
-            daemon=msgspec.structs.replace(cfg.daemon, **daemon),
+            daemon=msgspec.structs.replace(cfg.daemon, plan_retry_s=plan_retry_s, **daemon),
         )
         daemon = Daemon(cfg, state_dir=tmp_path)
         r = Rig(sim, daemon, proxy, cable, tmp_path, cfg, asyncio.create_task(daemon.run()))
@@ -137,50 +140,60 @@ async def test_a_pane_first_seen_closer_than_dmin_is_driven_round(tmp_path: Path
         assert abs(true.x - goal.x) < 0.35 and abs(true.y - goal.y) < 0.35
 
 
-async def test_a_goal_outside_the_room_fails_as_unreachable(tmp_path: Path) -> None:
-    async with rig(tmp_path) as r:
+async def test_a_goal_that_stays_unreachable_fails_after_plan_retry_s_with_the_reason(
+    tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    async with rig(tmp_path, plan_retry_s=3.0) as r:
         start = r.sim.world.start
         outside = r.sim.world_to_odometry(start.x, start.y - 2.0)  # 1.4 m beyond the south wall
-        status = await run_mission(r.daemon, outside, MISSION_TIMEOUT_S + 30)
+        seen: list[dict[str, Any]] = []
+        status = await run_mission(r.daemon, outside, MISSION_TIMEOUT_S + 30, seen.append)
         mission = status["mission"]
         assert mission["state"] == "failed"
         assert mission["reason"] == "unreachable", mission
+        assert "cannot be reached" in mission["detail"] and "no plan for 3 s" in mission["detail"]
+        # Meanwhile the mission was waiting for a plan, the robot held still, and the log said so.
+        waiting = [s for s in seen if s["hold"] == "no_plan"]
+        assert waiting, "the mission never waited for a plan"
+        assert all(s["state"] == "planning" and s["command"]["v"] == 0.0 for s in waiting)
+        assert "no plan: holding the robot, waiting for the map to change" in caplog.text
         assert r.sim.collisions == 0
         assert r.sim.robot.cmd_v == 0.0
 
 
-async def test_a_goal_inside_a_wall_is_refused_with_the_reason(tmp_path: Path) -> None:
-    async with rig(tmp_path) as r:
+def push(robot: SimRobot, dx: float) -> None:
+    """Someone pushes the standing robot `dx` straight ahead: it moves, and its wheels count it."""
+    step = Pose2D(dx, 0.0, 0.0)
+    robot.true_pose = robot.true_pose.compose(step)
+    robot.odom_pose = robot.odom_pose.compose(step)
+
+
+async def test_a_start_boxed_in_by_fresh_obstacles_waits_and_the_mission_then_succeeds(
+    tmp_path: Path,
+) -> None:
+    async with rig(tmp_path, world=ALCOVE) as r:
+        await eventually(
+            lambda: r.daemon.lidar.connected and r.daemon.base.connected, "devices up", within=30
+        )
+        # The close-range layer maps the alcove's sides around the standing robot.
+        await eventually(lambda: r.daemon.near.blocked.size >= 8, "the alcove is mapped", within=30)
         follow = asyncio.create_task(run_mission(r.daemon, r.goal(), MISSION_TIMEOUT_S + 30))
-        await _drive_until_moving(r)
-        wall = r.sim.world_to_odometry(r.sim.world.start.x, 0.0)
 
-        def wall_mapped() -> bool:
-            """The daemon's planner would refuse the goal in the south wall now."""
-            latest = r.daemon.poses.latest()
-            assert latest is not None
-            d = r.daemon
-            try:
-                planner.plan(d.classes, (latest[1].x, latest[1].y), wall, grid=d.grid, config=d.cfg.planner)
-            except planner.GoalBlocked:
-                return True
-            except planner.PlanError:
-                pass
-            return False
+        def waiting() -> bool:
+            s = r.daemon.status()
+            return s["state"] == "planning" and s["hold"] == "no_plan"
 
-        await eventually(wall_mapped, "the south wall is mapped", within=30.0)
-        async with ControlClient(r.daemon.control.path) as client:
-            with pytest.raises(ControlError, match="goal_blocked"):
-                await client.call("mission.start", x=wall[0], y=wall[1])
-            status = await client.call("status")
-        assert status["mission"]["state"] == "failed"
-        assert status["mission"]["reason"] == "goal_blocked"
-        # The replaced mission does not drive on: zero reaches the robot and stays for 5 more scans.
-        await eventually(lambda: r.sim.robot.cmd_v == 0.0, "zero commanded", within=2.0)
-        scans = r.daemon.scans
-        await eventually(lambda: r.daemon.scans >= scans + 5, "five more scans", within=5.0)
-        assert r.sim.robot.cmd_v == 0.0 and r.daemon.last_command == (0.0, 0.0)
-        follow.cancel()
+        await eventually(waiting, "the mission waits for a plan", within=10)
+        mission = r.daemon.mission
+        assert mission is not None and mission.reason is None  # not failed: waiting
+        assert r.sim.robot.cmd_v == 0.0
+        push(r.sim.robot, 1.0)  # out of the alcove
+        status = await follow
+        assert status["mission"]["state"] == "succeeded", status["mission"]
+        assert r.sim.collisions == 0
+        goal = r.sim.world.goals["destination"]
+        true = r.sim.robot.true_pose
+        assert abs(true.x - goal.x) < 0.35 and abs(true.y - goal.y) < 0.35
 
 
 async def _drive_until_moving(r: Rig, min_v: float = 0.1) -> None:
@@ -298,7 +311,10 @@ async def test_a_daemon_restarted_on_the_saved_map_plans_on_it_from_its_first_sc
         d = r.daemon
         saved = load_map(tmp_path / "map")
         assert d.scans == 0
-        assert np.array_equal(d.classes, saved.classes)  # the old map, before any scan
+        obstacle = CellClass.OBSTACLE
+        assert np.array_equal(
+            d.classes == obstacle, saved.classes == obstacle
+        )  # the old map, before any scan
         assert d.localizer.map.cells > 50 and saved.pose is not None
         await eventually(lambda: d.lidar.connected and d.base.connected, "devices up", within=30)
         await eventually(lambda: d.pose() is not None, "odometry", within=10)

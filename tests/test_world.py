@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from glassbot.config import RobotConfig
 from glassbot.mapper.grid import GridSpec
 from glassbot.sim.world import World, WorldError
 from glassbot.types import Pose2D
@@ -23,6 +24,8 @@ walls:
 start: {x: 1.0, y: 0.5, theta_deg: 90}
 """
 
+ROBOT = "the robot (0.455 x 0.381 m, heading 90°)"  # the P3-DX's footprint, ROOM's start heading
+START_AT = f"w.yaml: $.start: {ROBOT} at"
 PANE = "segments:\n  - {name: pane, from: [1.0, 1.5], to: [3.0, 1.5], material: glass, thickness: 0.005}\n"
 
 
@@ -124,26 +127,26 @@ def test_a_file_loads_with_its_geometry_start_goals_and_drives(tmp_path: Path) -
         ),
         (
             ROOM.replace("{x: 1.0, y: 0.5,", "{x: 1.0, y: 0.1,"),
-            "w.yaml: $.start: the robot (radius 0.25 m) at (1, 0.1) overlaps room[0], 0.100 m",
+            f"{START_AT} (1, 0.1) overlaps room[0], 0.100 m",
         ),
         (
             ROOM + PANE.replace("1.5]", "0.7]"),
-            "w.yaml: $.start: the robot (radius 0.25 m) at (1, 0.5) overlaps pane, 0.197 m from its centre",
+            f"{START_AT} (1, 0.5) overlaps pane, 0.197 m from its centre",
         ),
         (
             ROOM + "posts:\n  - {name: pillar, center: [1, 0.5], size: [0.8, 0.8]}\n",
-            "w.yaml: $.start: the robot (radius 0.25 m) at (1, 0.5) is inside pillar",
+            f"{START_AT} (1, 0.5) is inside pillar",
         ),
         (
             ROOM.replace("{x: 1.0, y: 0.5,", "{x: 5.0, y: 0.5,"),
-            "w.yaml: $.start: the robot (radius 0.25 m) at (5, 0.5) is outside the room (room)",
+            f"{START_AT} (5, 0.5) is outside the room (room)",
         ),
         (
             # The room is the largest closed wall, not the first: a closed box inside it is furniture.
             ROOM.replace("walls:\n", "walls:\n  - {points: [[5, 5], [6, 5], [6, 6]], closed: true}\n")
             .replace("[4, 3], [0, 3]", "[9, 3], [9, 9], [0, 9]")
             .replace("{x: 1.0, y: 0.5,", "{x: 9.5, y: 0.5,"),
-            "w.yaml: $.start: the robot (radius 0.25 m) at (9.5, 0.5) is outside the room (room)",
+            f"{START_AT} (9.5, 0.5) is outside the room (room)",
         ),
         ("version: 1\nwalls: [\n", "w.yaml: not valid YAML (line 3, column 1)"),
         ("", "w.yaml: $: expected a mapping with a version key, got an empty file"),
@@ -183,13 +186,27 @@ def test_builtin_worlds_load_by_name_or_through_load() -> None:
 
 def test_glass_is_an_obstacle_for_collisions(tmp_path: Path) -> None:
     w = World.load(write(tmp_path, ROOM + PANE))
-    # The pane is at y = 1.5 (2.5 mm half-thickness); the P3-DX's radius is 0.26 m.
+    # The pane is at y = 1.5 (2.5 mm half-thickness); a round robot of 0.26 m.
     assert w.collides(Pose2D(2.0, 1.5 - 0.25, 0.0), 0.26)
     assert w.collides(Pose2D(2.0, 1.5 + 0.2, 0.0), 0.26)
     assert not w.collides(Pose2D(2.0, 1.5 - 0.30, 0.0), 0.26)
     # The same place against the wall at y = 0 and nothing at all.
     assert w.collides(Pose2D(2.0, 0.2, 0.0), 0.26)
     assert not w.collides(Pose2D(0.5, 2.5, 0.0), 0.26)
+
+
+def test_the_robots_footprint_collides_by_its_heading(tmp_path: Path) -> None:
+    """The P3-DX's rectangle (`robot:`): 0.19 m to each side, 0.21 m ahead, 0.245 m behind its axle."""
+    w = World.load(write(tmp_path, ROOM + PANE))
+    p3dx = RobotConfig()
+    beside = 1.5 - 0.0025 - 0.20  # the pane's near face 0.20 m from the robot's centre
+    assert not w.footprint_collides(Pose2D(2.0, beside, 0.0), p3dx)  # along the pane: 1 cm to spare
+    assert w.footprint_collides(Pose2D(2.0, beside, math.pi / 2), p3dx)  # facing it: the nose is in
+    assert not w.footprint_collides(Pose2D(2.0, 1.5 - 0.0025 - 0.215, math.pi / 2), p3dx)
+    assert w.footprint_collides(Pose2D(2.0, 1.5 - 0.0025 - 0.24, -math.pi / 2), p3dx)  # backing into it
+    assert w.footprint_collides(Pose2D(2.0, beside, math.pi / 4), p3dx)  # a corner, turning
+    assert not w.footprint_collides(Pose2D(2.0, beside, 0.0), RobotConfig(width_m=0.38))
+    assert w.footprint_collides(Pose2D(2.0, beside, 0.0), RobotConfig(width_m=0.41))
 
 
 def test_a_robot_inside_a_solid_collides_even_far_from_its_edges(tmp_path: Path) -> None:
@@ -260,7 +277,7 @@ def test_method_2_approaches_at_45_degrees_then_turns_and_follows_the_wall() -> 
     along = tr.theta < 1e-9
     assert np.allclose(tr.y[along], 1.20)
     assert tr.x[-1] == pytest.approx(3.10)
-    assert not any(w.collides(p, 0.26) for p in tr.poses())
+    assert not any(w.footprint_collides(p, RobotConfig()) for p in tr.poses())
 
 
 def test_waypoint_drives_visit_every_point(tmp_path: Path) -> None:
@@ -297,13 +314,13 @@ GOOD_FOR_EVERY_COMMAND = (
         ),
         (
             ["eval", "--no-alignment"],
-            ("{x: 1.0, y: 0.5,", "{x: 0.2, y: 0.5,"),
-            "$.start: the robot (radius 0.25 m) at (0.2, 0.5) overlaps room[3]",
+            ("{x: 1.0, y: 0.5,", "{x: 0.15, y: 0.5,"),
+            f"$.start: {ROBOT} at (0.15, 0.5) overlaps room[3]",
         ),
         (
             ["demo", "--timeout", "1", "--out", "{out}"],
             ("{x: 1.0, y: 0.5,", "{x: 4.5, y: 0.5,"),
-            "$.start: the robot (radius 0.25 m) at (4.5, 0.5) is outside the room (room)",
+            f"$.start: {ROBOT} at (4.5, 0.5) is outside the room (room)",
         ),
     ],
 )

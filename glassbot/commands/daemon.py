@@ -28,6 +28,11 @@ def register(sub: Any, common: argparse.ArgumentParser) -> None:
         help="start on a map saved by `glassbot map save` (PATH, PATH.yaml or PATH.npz; default: daemon.map, "
         "else a new map)",
     )
+    p.add_argument(
+        "--record",
+        metavar="DIR",
+        help="record the channels and the raw device bytes to MCAP files in DIR (default: viz.record.path)",
+    )
     p.set_defaults(func=run)
 
 
@@ -39,8 +44,9 @@ def run(args: argparse.Namespace) -> int:
 
     from glassbot.daemon import Daemon, warm_up
     from glassbot.mapper.mapfile import MapFileError
+    from glassbot.viz import with_viz
 
-    cfg, _ = config.load_effective(args.config)
+    cfg = with_viz(config.load_effective(args.config)[0], None, args.record)
     if args.map:
         cfg = msgspec.structs.replace(cfg, daemon=msgspec.structs.replace(cfg.daemon, map=args.map))
     warm_up(cfg)

@@ -39,8 +39,9 @@ _log = log.get_logger(__name__)
 # at a cell); the wide search leans on it only a little (the prior is what odometry chained on).
 TRACK_WEIGHTS = (2.0, 2.0)
 WIDE_WEIGHTS = (0.2, 0.2)
-# A global search takes a while on a big map: once a second at 25 Hz until it finds the pose.
-GLOBAL_EVERY_SCANS = 25
+# A global search takes a while on a big map (0.6 s on 50 m × 50 m, bench/bench_matcher.py), during
+# which the loop stands: every 5 s at 25 Hz until it finds the pose (the robot is held meanwhile).
+GLOBAL_EVERY_SCANS = 125
 # A scan that did not match goes into the cells' echo statistics only while the robot (nearly) stands:
 # a scan's stamp and odometry's disagree by milliseconds, which in a fast turn is a degree (0.8 rad/s
 # × 20 ms) and driving a centimetre, and the first echoes of a cell are the ones it keeps
@@ -67,8 +68,7 @@ class PoseEstimator:
     ) -> None:
         self.spec = spec
         self.config = config
-        self.mount = Pose2D(mount.x, mount.y, mount.theta)
-        self._unmount = self.mount.inverse()
+        self.set_mount(mount)
         self.d_min = d_min
         self.d_max = d_max
         self.map = MatchMap(spec, config.gate_m)
@@ -83,6 +83,11 @@ class PoseEstimator:
         self._last_odom: tuple[float, Pose2D] | None = None
         self._standing = True  # by odometry between the last two scans
         self.stats = {"matches": 0, "rejected": 0, "degenerate": 0, "relocalizations": 0, "gave_up": 0}
+
+    def set_mount(self, mount: Mount) -> None:
+        """Where the laser sits on the robot (the matcher works on the laser's pose)."""
+        self.mount = Pose2D(mount.x, mount.y, mount.theta)
+        self._unmount = self.mount.inverse()
 
     # ---- per scan ------------------------------------------------------------------------------
 

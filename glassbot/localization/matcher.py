@@ -607,14 +607,26 @@ def refine_at(
 
 
 def degenerate_directions(info: F64, ratio: float) -> tuple[tuple[float, float, float], ...]:
-    """Unit eigenvectors whose information is under `ratio` of the largest (all three without any)."""
-    values, vectors = np.linalg.eigh(info)
-    top = float(values[-1])
-    return tuple(
-        (float(vectors[0, k]), float(vectors[1, k]), float(vectors[2, k]))
-        for k in range(3)
-        if not values[k] >= ratio * top or not top > 0.0
-    )
+    """The directions (x, y, θ·LEVER_M) the scan leaves open. A translation is open when its
+    information, the heading left free, is under `ratio` of the best-determined translation's (the
+    length of a corridor); the heading when its own, the translation left free, is (a round room).
+    Translation and heading are judged apart: far beams make the heading's information dwarf any
+    translation's, which says nothing of whether the translation is determined."""
+    tt = info[:2, :2]
+    tr = info[:2, 2]
+    rr = float(info[2, 2])
+    marginal = tt - np.outer(tr, tr) / rr if rr > 0.0 else tt
+    values, vectors = np.linalg.eigh(marginal)
+    top = float(values[1])
+    if not top > 0.0:
+        return ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+    out: list[tuple[float, float, float]] = []
+    if values[0] < ratio * top:
+        out.append((float(vectors[0, 0]), float(vectors[1, 0]), 0.0))
+    heading = rr - float(tr @ np.linalg.solve(tt, tr)) if np.linalg.det(tt) > 0.0 else 0.0
+    if heading < ratio * top:
+        out.append((0.0, 0.0, 1.0))
+    return tuple(out)
 
 
 def match(
@@ -626,8 +638,13 @@ def match(
     glass: Glass,
     config: LocalizationConfig,
 ) -> Match:
-    """The correlative search around `prior` (a sensor pose) with the beams clear of known glass and
-    ghosts there, then the refinement from its best."""
-    clear = select(mm, pts, prior, glass, gate=False)
+    """The correlative search around `prior` (a sensor pose), then the refinement from its best. In a
+    search as narrow as tracking's the beams that pass through known glass or end in ghosts from the
+    prior are left out of both; in a wider one the prior cannot tell them, and they are left out of the
+    refinement only, from the search's best."""
+    narrow = window.half_m <= config.search_m and window.half_rad <= math.radians(config.search_deg)
+    clear = select(mm, pts, prior, glass, gate=False) if narrow else pts
     start, _ = search(mm, clear.every(2), prior, window)
+    if not narrow:
+        clear = select(mm, pts, start, glass, gate=False)
     return refine_at(mm, clear, start, prior, glass=glass, config=config)

@@ -22,6 +22,7 @@ from __future__ import annotations
 import io
 import math
 import re
+import zipfile
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
@@ -294,28 +295,38 @@ def load_layers(path: Path) -> tuple[GridSpec, dict[str, npt.NDArray[Any]]]:
     return spec, arrays
 
 
-def read_layers(
-    path: Path,
-) -> tuple[GridSpec, dict[str, npt.NDArray[Any]], str | None, tuple[float, float, float] | None]:
+Layers = tuple[GridSpec, dict[str, npt.NDArray[Any]], str | None, tuple[float, float, float] | None]
+
+
+def read_layers(path: Path) -> Layers:
     """`load_layers`, the save the file came from (None: a file that does not say) and the robot's
     pose saved with it (None: not saved)."""
+    return _read_layers(Path(path), str(path))
+
+
+def decode_layers(data: bytes, source: str) -> Layers:
+    """`read_layers` of the bytes `encode_layers` made (e.g. received over the control socket)."""
+    return _read_layers(io.BytesIO(data), source)
+
+
+def _read_layers(file: Path | io.BytesIO, source: str) -> Layers:
     try:
-        with np.load(Path(path), allow_pickle=False) as npz:
+        with np.load(file, allow_pickle=False) as npz:
             arrays = {k: npz[k] for k in npz.files}
-    except (OSError, ValueError) as err:
-        raise MapFileError(f"{path}: cannot read: {err}") from None
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as err:
+        raise MapFileError(f"{source}: cannot read: {err}") from None
     try:
         res = float(arrays.pop("grid_resolution"))
         h, w = (int(v) for v in arrays.pop("grid_shape"))
         ox, oy = (float(v) for v in arrays.pop("grid_origin"))
     except KeyError as err:
-        raise MapFileError(f"{path}: not a glassbot layer file (no {err})") from None
+        raise MapFileError(f"{source}: not a glassbot layer file (no {err})") from None
     generation = arrays.pop("grid_generation", None)
     saved_pose = arrays.pop(POSE_KEY, None)
     pose: tuple[float, float, float] | None = None
     if saved_pose is not None:
         values = [float(v) for v in np.asarray(saved_pose, dtype=np.float64).reshape(-1)]
         if len(values) != 3 or not all(math.isfinite(v) for v in values):
-            raise MapFileError(f"{path}: {POSE_KEY} is not a finite (x, y, theta)")
+            raise MapFileError(f"{source}: {POSE_KEY} is not a finite (x, y, theta)")
         pose = (values[0], values[1], values[2])
     return GridSpec(res, w, h, ox, oy), arrays, None if generation is None else str(generation), pose

@@ -1,0 +1,158 @@
+"""Scan + odometry → map: the part of a daemon step that `glassbot replay` runs again offline.
+
+One implementation, so that a recording replayed with the same config builds the same map: the
+odometry is chained into the map frame across base reconnects and kept in a pose buffer; each scan
+gets the robot's pose at its stamp and the laser's pose through the mount (Eq. 1), the motion gate
+(Alg. 1 line 8), the mapper's update, the close-range layer, and the cell classes the planner and
+the safety read.
+
+The pose of a scan is odometry corrected by matching the scan against the map
+(glassbot/localization/): the map is built from the corrected poses.
+
+Frames: the map frame is the odometry frame of the first base connection (the robot starts at
+(0, 0, 0)), or a saved map's (`daemon.map`). A new connection counts odometry from zero again and is
+chained onto the last pose the old one reported; the robot may have rolled on unseen meanwhile, so
+the next scans are searched for wider against the map, and mapped only once one matches.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from glassbot import log
+from glassbot.config import Config, Goal, Mount
+from glassbot.localization import PoseEstimator
+from glassbot.mapper.factory import make_mapper
+from glassbot.mapper.geometry import sensor_pose
+from glassbot.mapper.grid import GridSpec
+from glassbot.mapper.mapset import SavedMap
+from glassbot.mapper.motion import MotionGate
+from glassbot.mapper.near import NearRangeObstacles
+from glassbot.pose_buffer import PoseBuffer
+from glassbot.resume import mark, resume
+from glassbot.types import LaserScan, Odometry, Pose2D
+
+_log = log.get_logger(__name__)
+
+# Scans this far apart mean the laser was away (it reconnects after its link drops): the next scan is
+# searched for wider against the map, as after a base reconnect. Read from the scans' stamps, so that
+# a replay does the same.
+SCAN_GAP_S = 1.0
+
+
+class OdometryFrames:
+    """Odometry poses of successive base sessions → one map frame."""
+
+    def __init__(self) -> None:
+        self._session: object = None
+        self.offset = Pose2D()  # map frame ← the current session's odometry frame
+        self.last: Pose2D | None = None  # the last pose, map frame
+        self.reconnects = 0  # sessions chained onto an earlier one
+
+    def to_map(self, session: object, pose: Pose2D) -> Pose2D:
+        """`pose` of `session` (any token that changes with each connection) in the map frame."""
+        if session != self._session:
+            self._session = session
+            if self.last is not None:
+                self.offset = self.last.compose(pose.inverse())
+                self.reconnects += 1
+                _log.info("odometry continues across the reconnect", at=str(self.last))
+        self.last = self.offset.compose(pose)
+        return self.last
+
+
+@dataclass(frozen=True, slots=True)
+class MapStep:
+    """What one scan did to the map."""
+
+    scan: LaserScan
+    robot: Pose2D  # at the scan's stamp, map frame: odometry corrected by the matcher
+    sensor: Pose2D  # robot ⊕ lidar mount
+    moved: bool  # Alg. 1 line 8, as the motion gate decided
+    # False while the pose is searched for after an outage: nothing was mapped, the robot must wait.
+    trusted: bool = True
+
+
+class MapPipeline:
+    def __init__(self, cfg: Config, grid: GridSpec | None = None) -> None:
+        mc, dc, sc = cfg.mapper, cfg.daemon, cfg.safety
+        self.grid = grid or GridSpec.around(0.0, 0.0, mc.width_m, mc.height_m, mc.resolution_m)
+        self._mount = cfg.lidar.mount
+        self.mapper = make_mapper(self.grid, mc)
+        # What the laser sees under D_min, which the paper's mapper drops, and what the safety box sees
+        # while the robot stands (when the paper's mapper maps nothing): the planner must know it.
+        near_m = max(mc.d_min_m, cfg.robot.front_m + sc.stopping_distance_m)
+        self.near = NearRangeObstacles(self.grid, near_m, sc.near_range_hits)
+        self.classes = self.mapper.classify()  # updated in place by every step
+        self.motion = MotionGate(dc.motion_threshold_m, dc.motion_threshold_rad, mc.moved_counts_rotation)
+        self.poses = PoseBuffer()  # odometry, chained across sessions (the odometry frame)
+        self.frames = OdometryFrames()
+        self.localizer = PoseEstimator(self.grid, cfg.localization, self._mount, mc.d_min_m, mc.d_max_m)
+        self.scans = 0  # scans mapped
+        self._prior = np.zeros(0, dtype=np.int64)  # a saved map's obstacle cells (resume)
+        self._last_stamp: float | None = None  # of the last scan placed
+
+    @property
+    def mount(self) -> Mount:
+        return self._mount
+
+    @mount.setter
+    def mount(self, mount: Mount) -> None:  # the replay of a ROS bag learns it from /tf_static
+        self._mount = mount
+        self.localizer.set_mount(mount)
+
+    def add_odometry(self, session: object, odo: Odometry) -> Pose2D:
+        """One odometry reading of a base session; returns the robot's pose in the map frame."""
+        reconnects = self.frames.reconnects
+        pose = self.frames.to_map(session, odo.pose)
+        if self.frames.reconnects != reconnects:  # it may have rolled on its last setpoint meanwhile
+            self.localizer.relocalize("the base reconnected")
+        self.poses.add(odo.stamp, pose)
+        return pose
+
+    def pose(self) -> Pose2D | None:
+        """The robot's latest pose in the map frame: the latest odometry, corrected."""
+        latest = self.poses.latest()
+        return None if latest is None else self.localizer.correction.compose(latest[1])
+
+    def update(self, scan: LaserScan) -> MapStep | None:
+        """Map one scan; None (and nothing mapped) when the odometry cannot place it."""
+        odom = self.poses.pose_at(scan.stamp)
+        if odom is None:
+            return None
+        if self._last_stamp is not None and scan.stamp - self._last_stamp > SCAN_GAP_S:
+            # The laser was away (a reconnect): what the robot did meanwhile only odometry saw.
+            self.localizer.relocalize(f"no scan for {scan.stamp - self._last_stamp:.1f} s")
+        self._last_stamp = scan.stamp
+        located = self.localizer.locate(scan, odom)
+        robot = located.pose
+        sensor = sensor_pose(robot, self.mount)
+        if not located.trusted:
+            return MapStep(scan, robot, sensor, False, trusted=False)
+        moved = self.motion(odom)  # motion is what the wheels say, not the matcher's jitter
+        # WDC/SDC update (Algorithms 1-2), then the classes, with the close-range obstacles the
+        # paper's mapper cannot see.
+        self.mapper.update(scan, sensor, moved)
+        if self.near.update(scan, sensor):
+            _log.debug("close-range obstacle", cells=int(self.near.blocked.size))
+        self.mapper.classify(out=self.classes)
+        mark(self.classes, self._prior)
+        self.localizer.update_map(scan, sensor, self.mapper, self.classes)
+        self.near.mark(self.classes)
+        self.scans += 1
+        return MapStep(scan, robot, sensor, moved)
+
+    def snapshot(self) -> tuple[npt.NDArray[np.int8], dict[str, npt.NDArray[Any]]]:
+        """Copies of the classes and of every layer worth saving (the map files' content)."""
+        layers = {name: np.array(layer, copy=True) for name, layer in self.mapper.layers().items()}
+        layers["near_hits"] = self.near.hits.copy()
+        layers.update(self.localizer.layers())
+        return self.classes.copy(), layers
+
+    def resume(self, saved: SavedMap, initial: Goal | None) -> None:
+        """Carry on mapping into a saved map (this pipeline built on its grid) — glassbot/resume.py."""
+        self._prior = resume(saved, self.mapper, self.near, self.localizer, self.classes, initial=initial)
