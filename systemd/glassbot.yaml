@@ -36,9 +36,16 @@ follower:
 safety:
   stopping_distance_m: 0.35
   near_range_hits: 3  # echoes under 0.5 m that make a cell an obstacle for the planner (0: off)
+localization:              # odometry corrected by matching each scan against the map (docs/operations.md)
+  enabled: true
+  relocalize_m: 1.0        # after a reconnect the robot may have rolled on: search this far, and
+  relocalize_deg: 30.0     # this much turned, before mapping again
 daemon:
   mission_timeout_s: 600
   plan_retry_s: 15         # no plan (boxed in, no way through yet): hold the robot and retry this long
+  # map: /srv/maps/floor2                 # start on a map saved by `glassbot map save` (its frame, its pose)
+  # initial_pose: {x: 1.0, y: 2.5, theta_deg: 90}   # where the robot stands in it (else the saved pose)
+  # goals_file: /etc/glassbot/goals.yaml  # {name: {x, y, theta_deg}}: glassbot goto --goal NAME
 # viz:                     # the Foxglove live view and MCAP recordings (docs/operations.md); needs glassbot[viz]
 #   foxglove: {enabled: true, host: 127.0.0.1, port: 8765}   # localhost: an operator comes through ssh -L
 #   record: {path: /var/lib/glassbot/recordings, max_file_mb: 512}
