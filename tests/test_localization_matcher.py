@@ -29,7 +29,8 @@ def mapped(segs: list[Segment], spec: GridSpec, start: Pose2D, step: Pose2D, sca
     for k in range(scans):
         s = scan(cast(pose, segs, rng))
         m.update(s, pose, k > 0)
-        mm.add_scan(s, pose, 0.5, 20.0)
+        pts = ScanPoints(s, 0.5, 20.0, 1)
+        mm.add_points(pts.px, pts.py, pts.n, pose)
         update_targets(mm, m, m.classify())
         pose = pose.compose(step)
     return mm

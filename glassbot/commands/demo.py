@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from glassbot import config
+from glassbot.commands import odometry
 
 
 def register(sub: Any, common: argparse.ArgumentParser) -> None:
@@ -19,13 +20,8 @@ def register(sub: Any, common: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default="out/demo", help="where the map and its picture go (default: out/demo)")
     p.add_argument("--rate", type=float, default=1.0, help="simulated seconds per real second (default: 1)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument(
-        "--odometry",
-        nargs=3,
-        type=float,
-        metavar=("TRANS", "ROT", "DRIFT"),
-        help="the simulated robot's odometry error (m/√m along the path, rad/√rad per turn, rad/√m of "
-        "heading drift), e.g. 0.02 0.05 0.02; default: exact odometry",
+    odometry.add_argument(
+        p, f"the simulated robot's odometry error ({odometry.UNITS}), e.g. 0.02 0.05 0.02; default: exact"
     )
     p.add_argument("--timeout", type=float, default=300.0, help="mission timeout, seconds (default: 300)")
     p.add_argument(
@@ -51,15 +47,15 @@ def run(args: argparse.Namespace) -> int:
     from glassbot.commands.mission import progress_line
     from glassbot.daemon import warm_up
     from glassbot.demo import demo
-    from glassbot.sim.robot import OdometryNoise
     from glassbot.sim.world import World
     from glassbot.viz import with_viz
 
     cfg = with_viz(config.load_effective(args.config)[0], args.foxglove, args.record)
     world = World.load(args.world)
-    odometry = OdometryNoise(*args.odometry) if args.odometry else None
-    if odometry is not None and min(odometry.trans, odometry.rot, odometry.drift) < 0:
-        print("error: --odometry: the errors are standard deviations, at least 0", file=sys.stderr)
+    try:
+        noise = odometry.noise_of(args)
+    except ValueError as err:
+        print(f"error: {err}", file=sys.stderr)
         return 2
     if args.goal is not None and args.goal not in world.goals:
         print(
@@ -97,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
             Path(args.out),
             rate=args.rate,
             seed=args.seed,
-            odometry=odometry,
+            odometry=noise,
             timeout_s=args.timeout,
             on_status=None if args.json else show,
         )

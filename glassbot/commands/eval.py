@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from glassbot import config
+from glassbot.commands import odometry
 
 if TYPE_CHECKING:  # the evaluation (numba kernels) is imported when `eval` runs: `--help` stays fast
     from glassbot.sim.laser import LaserParams
@@ -61,13 +62,10 @@ def register(sub: Any, common: argparse.ArgumentParser) -> None:
         help="change a laser-model parameter (glassbot.sim.laser.LaserParams), e.g. echo=strongest; "
         "the calibrated defaults are documented in docs/simulation.md",
     )
-    p.add_argument(
-        "--odometry",
-        nargs=3,
-        type=float,
-        metavar=("TRANS", "ROT", "DRIFT"),
-        help="build the raw and the algorithm's maps from odometry with this error (m/√m along the "
-        "path, rad/√rad per turn, rad/√m of heading drift), as the paper's robot did; default: true poses",
+    odometry.add_argument(
+        p,
+        f"build the raw and the algorithm's maps from odometry with this error ({odometry.UNITS}), as "
+        "the paper's robot did; default: true poses",
     )
     p.add_argument(
         "--match",
@@ -115,9 +113,10 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as err:
         print(f"error: --laser: {err}", file=sys.stderr)
         return 2
-    odometry = OdometryNoise(*args.odometry) if args.odometry else OdometryNoise()
-    if min(odometry.trans, odometry.rot, odometry.drift) < 0:
-        print("error: --odometry: the errors are standard deviations, at least 0", file=sys.stderr)
+    try:
+        noise = odometry.noise_of(args) or OdometryNoise()
+    except ValueError as err:
+        print(f"error: {err}", file=sys.stderr)
         return 2
     settings = EvalSettings(
         seed=cfg.sim.seed if args.seed is None else args.seed,
@@ -125,7 +124,7 @@ def run(args: argparse.Namespace) -> int:
         threshold=args.threshold,
         baseline_threshold=args.baseline_threshold,
         laser=laser,
-        odometry=odometry,
+        odometry=noise,
         match=(args.odometry is not None) if args.match is None else args.match,
         config=cfg,
     )

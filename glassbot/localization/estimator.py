@@ -156,7 +156,8 @@ class PoseEstimator:
         if not self.config.enabled:
             return
         if self.matched or self._standing:
-            self.map.add_scan(scan, sensor, self.d_min, self.d_max)
+            pts = ScanPoints(scan, self.d_min, self.d_max, 1)
+            self.map.add_points(pts.px, pts.py, pts.n, sensor)
         self._glass = update_targets(self.map, mapper, classes)
 
     # ---- events --------------------------------------------------------------------------------

@@ -25,7 +25,7 @@ import numpy.typing as npt
 
 from glassbot.jit import njit
 from glassbot.mapper.grid import CellClass, GridSpec
-from glassbot.types import LaserScan, Pose2D
+from glassbot.types import Pose2D
 
 _OBSTACLE = int(CellClass.OBSTACLE)
 # Columns of MatchMap.echo.
@@ -103,14 +103,12 @@ def update_targets(  # noqa: PLR0917 (a numba kernel)
 
 @njit
 def accumulate(  # noqa: PLR0917 (a numba kernel)
-    ranges: F32,
-    angle_min: float,
-    angle_increment: float,
+    px: npt.NDArray[np.float64],
+    py: npt.NDArray[np.float64],
+    n: int,
     sx: float,
     sy: float,
     stheta: float,
-    d_min: float,
-    d_max: float,
     origin_x: float,
     origin_y: float,
     resolution: float,
@@ -120,22 +118,20 @@ def accumulate(  # noqa: PLR0917 (a numba kernel)
     count: npt.NDArray[np.uint16],
     cap: int,
 ) -> None:
-    """Each echo in [d_min, d_max] updates its cell's mean position and covariance (Welford's running
-    estimates; past `cap` echoes the oldest fade out)."""
-    for i in range(ranges.shape[0]):
-        d = ranges[i]
-        if not (d >= d_min and d <= d_max):
-            continue
-        a = stheta + angle_min + i * angle_increment
-        x = sx + d * math.cos(a)
-        y = sy + d * math.sin(a)
+    """Each end point (px, py in the sensor frame, the sensor at sx, sy, stheta) updates the mean
+    position and covariance of the cells of its block (Welford's running estimates, up to `cap`)."""
+    c = math.cos(stheta)
+    s = math.sin(stheta)
+    for i in range(n):
+        x = sx + c * px[i] - s * py[i]
+        y = sy + s * px[i] + c * py[i]
         col = math.floor((x - origin_x) / resolution)
         row = math.floor((y - origin_y) / resolution)
         if row < 0 or row >= height or col < 0 or col >= width:
             continue
         for r in range(max(0, row - BLOCK), min(height, row + BLOCK + 1)):
-            for c in range(max(0, col - BLOCK), min(width, col + BLOCK + 1)):
-                _add(r * width + c, x, y, echo, count, cap)
+            for cc in range(max(0, col - BLOCK), min(width, col + BLOCK + 1)):
+                _add(r * width + cc, x, y, echo, count, cap)
 
 
 @njit
@@ -213,27 +209,16 @@ class MatchMap:
             rebuild_field(self.target, spec.width, spec.height, self.kernel, self.radius, self.coarse)
             self.rebuilds += 1
 
-    def add_scan(self, scan: LaserScan, sensor: Pose2D, d_min: float, d_max: float) -> None:
-        """The scan's echoes, placed from `sensor`, into the cells' mean positions."""
+    def add_points(
+        self, px: npt.NDArray[np.float64], py: npt.NDArray[np.float64], n: int, sensor: Pose2D
+    ) -> None:
+        """A scan's end points (sensor frame), placed from `sensor`, into the cells' statistics."""
         spec = self.spec
         accumulate(
-            np.ascontiguousarray(scan.ranges, dtype=np.float32),
-            float(scan.angle_min),
-            float(scan.angle_increment),
-            float(sensor.x),
-            float(sensor.y),
-            float(sensor.theta),
-            float(d_min),
-            float(d_max),
-            float(spec.origin_x),
-            float(spec.origin_y),
-            float(spec.resolution),
-            spec.width,
-            spec.height,
-            self.echo,
-            self.count,
-            COUNT_CAP,
-        )
+            px, py, n, float(sensor.x), float(sensor.y), float(sensor.theta),
+            float(spec.origin_x), float(spec.origin_y), float(spec.resolution), spec.width, spec.height,
+            self.echo, self.count, COUNT_CAP,
+        )  # fmt: skip
 
     # ---- saved with the map ----------------------------------------------------------------------
 

@@ -208,26 +208,12 @@ def cell_precision(  # noqa: PLR0917 (a numba kernel)
     across it, or σ_c both ways for a compact blob (a post, a corner)."""
     if not shaped or count[k] < MIN_SHAPE_ECHOES:
         return inv_a2, 0.0, inv_a2
-    a = echo[k, CXX]
-    b = echo[k, CXY]
-    d = echo[k, CYY]
-    m = 0.5 * (a + d)
-    r = math.sqrt(0.25 * (a - d) * (a - d) + b * b)
-    l1 = m + r
-    l2 = m - r
+    l1, l2, vx, vy = _principal(echo[k, CXX], echo[k, CXY], echo[k, CYY])
     if l1 <= 0.0 or l2 > ELONGATED * l1:
         return inv_c2, 0.0, inv_c2
-    if abs(b) > 1e-12 * (abs(a) + abs(d)):
-        vx = l1 - d
-        vy = b
-    elif a >= d:
-        vx, vy = 1.0, 0.0
-    else:
-        vx, vy = 0.0, 1.0
-    nrm = vx * vx + vy * vy
-    vx2 = vx * vx / nrm
-    vxy = vx * vy / nrm
-    vy2 = vy * vy / nrm
+    vx2 = vx * vx
+    vxy = vx * vy
+    vy2 = vy * vy
     return vx2 * inv_a2 + vy2 * inv_c2, vxy * (inv_a2 - inv_c2), vy2 * inv_a2 + vx2 * inv_c2
 
 
@@ -295,16 +281,11 @@ def explained(  # noqa: PLR0917 (a numba kernel)
 
 
 @njit
-def _psd(a: float, b: float, d: float) -> tuple[float, float, float]:
-    """The positive part of the symmetric matrix [[a, b], [b, d]] (negative eigenvalues set to 0)."""
+def _principal(a: float, b: float, d: float) -> tuple[float, float, float, float]:
+    """The eigenvalues l1 ≥ l2 of the symmetric [[a, b], [b, d]] and the unit eigenvector of l1."""
     m = 0.5 * (a + d)
     r = math.sqrt(0.25 * (a - d) * (a - d) + b * b)
     l1 = m + r
-    l2 = m - r
-    if l2 >= 0.0:
-        return a, b, d
-    if l1 <= 0.0:
-        return 0.0, 0.0, 0.0
     if abs(b) > 1e-12 * (abs(a) + abs(d) + 1e-300):
         vx = l1 - d
         vy = b
@@ -312,8 +293,19 @@ def _psd(a: float, b: float, d: float) -> tuple[float, float, float]:
         vx, vy = 1.0, 0.0
     else:
         vx, vy = 0.0, 1.0
-    nrm = vx * vx + vy * vy
-    return l1 * vx * vx / nrm, l1 * vx * vy / nrm, l1 * vy * vy / nrm
+    nrm = math.sqrt(vx * vx + vy * vy)
+    return l1, m - r, vx / nrm, vy / nrm
+
+
+@njit
+def _psd(a: float, b: float, d: float) -> tuple[float, float, float]:
+    """The positive part of the symmetric matrix [[a, b], [b, d]] (negative eigenvalues set to 0)."""
+    l1, l2, vx, vy = _principal(a, b, d)
+    if l2 >= 0.0:
+        return a, b, d
+    if l1 <= 0.0:
+        return 0.0, 0.0, 0.0
+    return l1 * vx * vx, l1 * vx * vy, l1 * vy * vy
 
 
 @njit
