@@ -25,3 +25,19 @@ def test_json_puts_only_the_summary_on_stdout(tmp_path: Path) -> None:
     assert summary["world"] == "env1" and summary["result"] in ("succeeded", "failed")
     assert proc.returncode == (0 if summary["result"] == "succeeded" else 1)
     assert "compiling kernels" in proc.stderr and "driven" in proc.stderr
+
+
+@pytest.mark.timeout(300)
+def test_with_odometry_error_the_robot_still_knows_where_it_is(tmp_path: Path) -> None:
+    # A P3-DX a little worse than a good one (2 cm/√m, 0.05 rad/√rad, 0.02 rad/√m): down the 12 m
+    # corridor from odometry alone the final estimate is 0.45 m off; matched against the map, a few cm.
+    env = {k: v for k, v in os.environ.items() if k != "GLASSBOT_CONFIG"}
+    argv = ["-m", "glassbot", "demo", "--world", "corridor", "--odometry", "0.02", "0.05", "0.02", "--json"]
+    argv += ["--out", str(tmp_path / "out")]
+    proc = subprocess.run(
+        [sys.executable, *argv], check=False, capture_output=True, text=True, env=env, timeout=290
+    )
+    summary = json.loads(proc.stdout)
+    assert summary["result"] == "succeeded" and summary["collisions"] == 0, summary
+    assert summary["pose_error_m"] <= 0.10 and summary["heading_error_deg"] <= 3.0, summary
+    assert "from the true pose" in proc.stderr

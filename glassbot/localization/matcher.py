@@ -11,16 +11,19 @@
    are matched; a beam that ends in a pane cell or in a cell holding more ghosts than direct echoes,
    or that crosses a known pane on its way, is dropped: mirror images would pull the match.
 3. **Refinement** (as Hector SLAM's Gauss-Newton, Kohlbrecher et al. 2011): the scan's pose is moved
-   to maximise Σ M(end point) on the likelihood field M = 1 − exp(−S), where S sums a Gaussian (σ of
-   half a cell) around the mean echo position of each target cell. Hector interpolates its occupancy
-   grid bilinearly, which puts a wall at a cell centre; at the 15 cm cells of the paper's map that is
-   up to 7.5 cm off, so the field here is evaluated exactly at each point from the cells' mean echo
-   positions, with its analytic gradient and curvature. Each step is a Gauss-Newton step whose matrix
-   is the field's information at each end point (the positive part of −∇²M) carried to (x, y, θ),
-   with step halving when the score would drop.
-4. **Confidence.** That matrix is the information the scan holds about the pose. A direction with
-   too little of it (the length of a featureless corridor) is *degenerate*: the match reports it, and
-   `Match.constrained` leaves the pose there as the prior had it instead of a wrong fix.
+   to maximise Σ M(end point) on the likelihood field M = 1 − exp(−S), where S sums a Gaussian around
+   the mean echo position of each target cell. Hector interpolates its occupancy grid bilinearly,
+   which puts a wall at a cell centre; at the 15 cm cells of the paper's map that is up to 7.5 cm off,
+   so the field here is evaluated exactly at each point from the cells' echo statistics, with its
+   analytic gradient and curvature. Two stages: round Gaussians (σ `sigma_cells`, 0.7 of a cell:
+   smooth along a wall, a wide basin), then Gaussians shaped to the wall a cell's echoes line up on
+   (σ `sigma_across_cells` across it), so that at a corner one wall does not pull the other's points.
+   Each step is a Gauss-Newton step whose matrix is the field's information at each end point (the
+   positive part of −∇²M) carried to (x, y, θ), halved when the score would drop.
+4. **Confidence.** That matrix is the information the scan holds about the pose. A translation with
+   too little of it (the length of a featureless corridor), or a heading (a round room), is
+   *degenerate*: the match reports it, and `Match.constrained` leaves the pose there as the prior had
+   it instead of a wrong fix. The score is the share of the scan's echoes the field explains.
 
 Kernels take flat arrays (``row * width + col``), as the mapper's do.
 """
