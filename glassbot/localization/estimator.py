@@ -205,13 +205,15 @@ class PoseEstimator:
         self._glass = update_targets(self.map, mapper, classes)
 
     def warm_up(self, scan: LaserScan, classes: npt.NDArray[np.int8]) -> None:
-        """Run the wide and the global searches once (numba compiles them), changing nothing."""
+        """Run the wide and the global searches and a rebuild of the coarse field once (numba compiles
+        them; one compiled inside the loop would stall it); the map is emptied (a warm-up's own)."""
         pts = ScanPoints(scan, self.d_min, self.d_max, self.config.beam_stride)
         cfg = self.config
         wide = Window(cfg.relocalize_m, math.radians(cfg.relocalize_deg), *WIDE_WEIGHTS)
         matcher.match(self.map, pts, self.correction, wide, glass=self._glass, config=cfg)
         free = (classes.reshape(-1) == CellClass.FREE).copy()
         global_search(self.map, pts, free, self._glass, cfg)
+        self.map.update(np.full_like(classes, CellClass.FREE))  # targets removed: the field rebuilt
 
     # ---- inside ----------------------------------------------------------------------------------
 
