@@ -68,6 +68,7 @@ def warm_up(cfg: Config) -> None:
         m.classify(out=classes)
         loc.update_map(scan, pose, m, classes)
     loc.warm_up(scan, classes)  # the wide and the global searches
+    m.layers()  # what a map save snapshots (the paper mapper's classes among them)
     p = planner.plan(classes, (0.0, 0.0), (-1.0, 0.5), grid=grid, config=cfg.planner, robot=cfg.robot)
     p.blocked_by(classes, begin=0)
     ObstacleAge(grid.shape).update(planner.blocked_cells(classes, cfg.planner), 0.0)

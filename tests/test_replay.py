@@ -264,7 +264,8 @@ async def test_a_daemon_killed_mid_recording_replays_up_to_the_kill_across_its_f
     files = replay.recording_files([rec])
     cfg = replay.recorded_config(files)
     assert cfg is not None
-    s = (await asyncio.to_thread(replay.replay, files, cfg)).stats  # seconds: not on the loop
+    # In a thread: a replay maps hundreds of scans, which would hold the test's own loop.
+    s = (await asyncio.to_thread(replay.replay, files, cfg)).stats
     assert s.cut, "a killed writer leaves its last chunk open"
     assert s.scans_mapped >= before
     assert s.mismatches == s.steps_unmatched == s.odometry_unmatched == s.restamped == 0
