@@ -235,14 +235,15 @@ class GlassAwareMapper:
         if not moved:
             return
         self._moved_scans += 1
-        for line in self.lines:
+        claimed = np.full(n, -1, dtype=np.int32)
+        for line in sorted(self.lines, key=lambda line: not line.confirmed):  # the confirmed claim first
             nx, ny = line.normal
             matched = mirror.verify_line(
                 sx, sy, dirx, diry, ranges, rssi, nx, ny, line.rho, line.a_min, surface,
                 g.surface_min_hits, self._hits, self._pos_x, self._pos_y, self._rsum, self._rcount,
                 use_rssi, margin, *common,
                 g.min_pane_distance_m, g.end_gap_m, tol, cfg.d_max_m, g.no_echo_reach_m,
-                pane_t, pane_owner, ghost, too_near, line.ident, line.counts,
+                pane_t, pane_owner, ghost, too_near, line.ident, line.confirmed, claimed, line.counts,
             )  # fmt: skip
             if matched >= MATCHES_PER_VIEW:
                 line.seen_from(sx, sy)
@@ -308,10 +309,12 @@ class GlassAwareMapper:
         self._propose()
         if changed:
             self._rebuild_panes()
-            # Evidence gathered before these panes explained their ghosts is stale.
+            # Evidence gathered before these panes explained their ghosts is stale, and so are the
+            # bins judged on it: a bin kept as support would confirm a pane on fresh matches elsewhere.
             for other in self.lines:
                 if not other.confirmed:
                     other.counts[:] = 0.0
+                    other.state[:] = 0
 
     def _forget_behind(self, other: PaneLine, pane: PaneLine) -> None:
         """Unjudge the bins of `other` that its viewpoints saw through `pane`: that evidence came

@@ -312,6 +312,8 @@ def verify_line(  # noqa: PLR0917 (a numba kernel)
     ghost: npt.NDArray[np.bool_],
     too_near: npt.NDArray[np.bool_],
     owner: int,
+    claims: bool,
+    claimed: I32Array,
     counts: F32Array,
 ) -> int:
     """Each beam's verdict on a pane on the line n·p = ρ where it crosses it, into `counts[verdict,
@@ -319,14 +321,17 @@ def verify_line(  # noqa: PLR0917 (a numba kernel)
     line's known pane before this line (at `pane_t`, of line `pane_owner`), or whose echo another
     line's pane explains as its ghost (`ghost`), is left out: that pane shapes its echo. So is one
     whose echo came closer than D_min (`too_near`: its range is not trusted, but it was not empty).
-    Returns this scan's matches."""
+    A beam whose echo another line already matched as its ghost (`claimed`, by a confirmed line, run
+    first) is left out too: one echo is one mirror image, and a confirmed line still growing its panes
+    explains it better than a line through the glass's corner whose mirror maps the same ghosts onto
+    other walls. With `claims`, this line's matches claim their beams. Returns this scan's matches."""
     n_bins = counts.shape[1]
     matches = 0
     ux = -ny
     uy = nx
     sn = sx * nx + sy * ny
     for i in range(ranges.shape[0]):
-        if too_near[i]:
+        if too_near[i] or (claimed[i] >= 0 and claimed[i] != owner):
             continue
         dx = dirx[i]
         dy = diry[i]
@@ -380,6 +385,8 @@ def verify_line(  # noqa: PLR0917 (a numba kernel)
             else:
                 counts[V_MATCH, b] += 1.0
                 matches += 1
+                if claims:
+                    claimed[i] = owner
         elif t + m < r - tol:
             counts[V_MISS, b] += 1.0
     return matches
@@ -656,7 +663,8 @@ def compile_kernels() -> None:
     )  # fmt: skip
     verify_line(
         0.1, 0.1, d, d, d, f, 0.0, 1.0, 0.3, -1.0, i32, 1, i32, f32, f32, f32, i32, True, 1.0, *grid,
-        0.1, 0.1, 0.1, 5.0, 5.0, pane_t, owner, b, b, 0, np.zeros((N_VERDICTS, 20), np.float32),
+        0.1, 0.1, 0.1, 5.0, 5.0, pane_t, owner, b, b, 0, True, owner.copy(),
+        np.zeros((N_VERDICTS, 20), np.float32),
     )  # fmt: skip
     explain_beams(
         0.1, 0.1, d, d, d, f, panes, i32, 1, i32, f32, f32, f32, i32, True, 1.0, *grid,
