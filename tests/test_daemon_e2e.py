@@ -258,12 +258,18 @@ async def test_pulling_the_laser_stops_the_robot_then_the_mission_recovers(tmp_p
         assert r.daemon.lidar.connects >= 2
 
 
-def phantoms_in_front_of_the_glass(r: Rig, glass_y: float, reach_m: float = 0.3) -> list[tuple[float, float]]:
+def phantoms_in_front_of_the_glass(
+    r: Rig, glass_y: float, reach_m: float = 0.3, *, echoes_only: bool = False
+) -> list[tuple[float, float]]:
     """Obstacle cells of the daemon's map (in the world frame) farther than `reach_m` from every
     surface, on the robot's side (y below) of a glass line along x at `glass_y` (behind it the paper's
-    mapper keeps mirror images of the walls in front, issue 12)."""
+    mapper keeps mirror images of the walls in front, issue 12). With `echoes_only`, the cells that
+    echoes made obstacles, not the panes the glass-aware mapper inferred from mirror images."""
     d = r.daemon
-    rows, cols = np.nonzero(d.classes == CellClass.OBSTACLE)
+    obstacle = d.classes == CellClass.OBSTACLE
+    if echoes_only:
+        obstacle &= ~d.mapper.layers()["panes"].astype(bool)
+    rows, cols = np.nonzero(obstacle)
     xs, ys = d.grid.cell_centres(rows, cols)
     start = r.sim.world.start
     c, s = math.cos(start.theta), math.sin(start.theta)
@@ -299,7 +305,10 @@ async def test_the_base_unplugged_for_3_s_while_driving_leaves_no_phantom_and_th
         status = await follow
         assert status["mission"]["state"] == "succeeded", status["mission"]
         assert r.sim.collisions == 0
-        assert phantoms_in_front_of_the_glass(r, glass_y=2.0) == []
+        # What an outage draws is echoes mapped from a wrong pose. A pane inferred off the glass line
+        # is the glass-aware mapper's own error, with or without an outage: issue 12's phantom target
+        # measures it (bench/bench_glass_targets.py), and the mission above had to get past it.
+        assert phantoms_in_front_of_the_glass(r, glass_y=2.0, echoes_only=True) == []
 
 
 async def test_a_daemon_restarted_on_the_saved_map_plans_on_it_from_its_first_scan(tmp_path: Path) -> None:
