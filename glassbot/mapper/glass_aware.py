@@ -308,6 +308,7 @@ class GlassAwareMapper:
                     self._forget_behind(other, line)
         self._propose()
         if changed:
+            self._unjudge_behind_panes()
             self._rebuild_panes()
             # Evidence gathered before these panes explained their ghosts is stale, and so are the
             # bins judged on it: a bin kept as support would confirm a pane on fresh matches elsewhere.
@@ -315,6 +316,36 @@ class GlassAwareMapper:
                 if not other.confirmed:
                     other.counts[:] = 0.0
                     other.state[:] = 0
+
+    def _unjudge_behind_panes(self) -> None:
+        """A confirmed pane's bins that its views saw through a stronger pane are unjudged, and it is
+        trimmed or withdrawn with them: found before the glass in front of it was, it was judged on
+        what came through that glass (two walls of an office behind it, mirrored onto each other
+        across their bisector). Strongest first, so that a weaker pane never unjudges a stronger one."""
+        panes = sorted(
+            (line for line in self.lines if line.confirmed),
+            key=lambda line: -float(line.counts[mirror.V_MATCH].sum() + line.counts[mirror.V_ECHO].sum()),
+        )
+        for k, pane in enumerate(panes):
+            if not pane.confirmed:
+                continue
+            for other in panes[k + 1 :]:
+                if not other.confirmed:
+                    continue
+                self._forget_behind(other, pane)
+                segments = self._segments(other)
+                if segments != other.segments:
+                    other.segments = segments
+                    if not segments:  # nothing left but what came through the glass: rejected
+                        other.confirmed = False
+                        self._suppress(other.phi, other.rho)
+                        self.stats["panes_rejected"] += 1
+                        _log.debug(
+                            "glass pane withdrawn: seen through another",
+                            line=f"{math.degrees(other.phi):.1f}° {other.rho:.2f} m",
+                        )
+        rejected = {id(line) for line in panes if not line.confirmed}
+        self.lines = [line for line in self.lines if id(line) not in rejected]
 
     def _forget_behind(self, other: PaneLine, pane: PaneLine) -> None:
         """Unjudge the bins of `other` that its viewpoints saw through `pane`: that evidence came
