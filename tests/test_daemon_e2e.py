@@ -125,21 +125,6 @@ async def test_mission_past_the_glass_reaches_the_goal_without_collision(tmp_pat
     assert layers["sdc"].max() > 0
 
 
-async def test_a_pane_first_seen_closer_than_dmin_is_driven_round(tmp_path: Path) -> None:
-    # The pane is 0.45 m ahead at the start: the paper's mapper drops every echo of it (D_min), the
-    # safety box holds the robot in front of it, and without the close-range layer the mission would
-    # stand there until its timeout.
-    async with rig(tmp_path, world=GLASS_DOOR) as r:
-        status = await run_mission(r.daemon, r.goal(), MISSION_TIMEOUT_S + 30)
-        mission = status["mission"]
-        assert mission["state"] == "succeeded", mission
-        assert r.sim.collisions == 0
-        assert r.daemon.near.blocked.size > 0
-        goal = r.sim.world.goals["destination"]
-        true = r.sim.robot.true_pose
-        assert abs(true.x - goal.x) < 0.35 and abs(true.y - goal.y) < 0.35
-
-
 async def test_a_goal_that_stays_unreachable_fails_after_plan_retry_s_with_the_reason(
     tmp_path: Path, caplog: pytest.LogCaptureFixture
 ) -> None:
@@ -311,11 +296,22 @@ async def test_the_base_unplugged_for_3_s_while_driving_leaves_no_phantom_and_th
         assert phantoms_in_front_of_the_glass(r, glass_y=2.0, echoes_only=True) == []
 
 
-async def test_a_daemon_restarted_on_the_saved_map_plans_on_it_from_its_first_scan(tmp_path: Path) -> None:
-    # A pane across the way: the way home goes round it, which a new map would not know.
+async def test_a_pane_first_seen_closer_than_dmin_is_driven_round_and_a_restart_plans_round_it_at_once(
+    tmp_path: Path,
+) -> None:
+    # The pane is 0.45 m ahead at the start: the paper's mapper drops every echo of it (D_min), the
+    # safety box holds the robot in front of it, and without the close-range layer the mission would
+    # stand there until its timeout.
     async with rig(tmp_path, world=GLASS_DOOR) as r:
         first = await run_mission(r.daemon, r.goal(), MISSION_TIMEOUT_S + 30)
         assert first["mission"]["state"] == "succeeded", first["mission"]
+        assert r.sim.collisions == 0
+        assert r.daemon.near.blocked.size > 0
+        goal = r.sim.world.goals["destination"]
+        true = r.sim.robot.true_pose
+        assert abs(true.x - goal.x) < 0.35 and abs(true.y - goal.y) < 0.35
+        # Restarted on the map it saved, a daemon plans the way home round the pane before its first
+        # scans could show the pane again (a new map would not know it).
         await r.restart(map=str(tmp_path / "map"))  # the first daemon saved it at shutdown
         d = r.daemon
         saved = load_map(tmp_path / "map")

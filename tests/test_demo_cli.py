@@ -29,10 +29,12 @@ def test_json_puts_only_the_summary_on_stdout(tmp_path: Path) -> None:
 
 @pytest.mark.timeout(300)
 def test_with_odometry_error_the_robot_still_knows_where_it_is(tmp_path: Path) -> None:
-    # A P3-DX a little worse than a good one (2 cm/√m, 0.05 rad/√rad, 0.02 rad/√m): down the 12 m
-    # corridor from odometry alone the final estimate is 0.45 m off; matched against the map, a few cm.
+    # A P3-DX a little worse than a good one (2 cm/√m, 0.05 rad/√rad, 0.02 rad/√m), halfway down the
+    # 12 m corridor, where the scan pins the pose only across it and along it only the far end's wall
+    # (from odometry alone the estimate at the far end is 0.45 m off); matched against the map, a few cm.
     env = {k: v for k, v in os.environ.items() if k != "GLASSBOT_CONFIG"}
-    argv = ["-m", "glassbot", "demo", "--world", "corridor", "--odometry", "0.02", "0.05", "0.02", "--json"]
+    argv = ["-m", "glassbot", "demo", "--world", "corridor", "--goal", "middle"]
+    argv += ["--odometry", "0.02", "0.05", "0.02", "--json"]
     argv += ["--out", str(tmp_path / "out")]
     proc = subprocess.run(
         [sys.executable, *argv], check=False, capture_output=True, text=True, env=env, timeout=290

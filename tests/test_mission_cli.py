@@ -89,11 +89,11 @@ async def test_goto_wait_reports_failure_with_the_reason(
             lambda: r.daemon.lidar.connected and r.daemon.base.connected, "devices up", within=30
         )
         start = r.sim.world.start
-        x, y = r.sim.world_to_odometry(start.x, start.y - 2.0)  # 1.4 m beyond the south wall
+        x, y = r.sim.world_to_odometry(start.x, 0.0)  # in the south wall: blocked as soon as it is seen
         code = await cli("goto", str(x), str(y), "--wait", "--socket", sock)
         captured = capsys.readouterr()
         assert code == 1
-        assert "failed: unreachable" in captured.err
+        assert "failed: goal_blocked" in captured.err
         assert ended_levels(captured.err) == ["error"]
         assert "left" in captured.out  # the progress lines
 
