@@ -438,7 +438,7 @@ class Daemon:
     def _on_odometry(self, odo: Odometry) -> None:
         # A new connection counts from zero again: the pipeline chains it onto the last pose.
         pose = self.pipeline.add_odometry(self.base.device, odo)
-        self.viz.odometry(odo, pose, self.pipeline.frames.offset)
+        self.viz.odometry(odo, pose, self.pipeline.frames.offset, self.localizer.correction)
         self._odometry = odo
         self._odometry_arrival = time.monotonic()
         if self.mission is not None and self.mission.state.active and self._last_odo_pose is not None:

@@ -106,7 +106,8 @@ class MapPipeline:
         self.localizer.set_mount(mount)
 
     def add_odometry(self, session: object, odo: Odometry) -> Pose2D:
-        """One odometry reading of a base session; returns the robot's pose in the map frame."""
+        """One odometry reading of a base session; returns it chained across the sessions (the map
+        frame before the matcher's correction: the robot is `localizer.correction ∘` it)."""
         reconnects = self.frames.reconnects
         pose = self.frames.to_map(session, odo.pose)
         if self.frames.reconnects != reconnects:  # it may have rolled on its last setpoint meanwhile

@@ -38,8 +38,10 @@ class Viz(Protocol):
     def scan(self, scan: LaserScan) -> None:
         """A scan went through a step (after its command was sent)."""
 
-    def odometry(self, odo: Odometry, pose: Pose2D, odom_to_map: Pose2D) -> None:
-        """The daemon took an odometry reading; `pose` is the robot in the map frame."""
+    def odometry(self, odo: Odometry, pose: Pose2D, odom_to_map: Pose2D, correction: Pose2D) -> None:
+        """The daemon took an odometry reading: `pose` is it chained across base sessions by
+        `odom_to_map` (what a replay chains again), `correction` the scan matcher's map ← that chain;
+        the robot in the map frame is `correction ∘ pose`."""
 
     async def run(self, daemon: Daemon) -> None:
         """The slow channels (map, panes, path, status) and the recording's flushes, until cancelled."""
@@ -65,7 +67,7 @@ class NullViz:
     def scan(self, scan: LaserScan) -> None:
         pass
 
-    def odometry(self, odo: Odometry, pose: Pose2D, odom_to_map: Pose2D) -> None:
+    def odometry(self, odo: Odometry, pose: Pose2D, odom_to_map: Pose2D, correction: Pose2D) -> None:
         pass
 
     async def run(self, daemon: Daemon) -> None:

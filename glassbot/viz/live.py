@@ -161,19 +161,20 @@ class FoxgloveViz:
         self._last_scan = scan.stamp
         self._ch.scan.log(vc.scan_message(scan, self._t(scan.stamp)))
 
-    def odometry(self, odo: Odometry, pose: Pose2D, odom_to_map: Pose2D) -> None:
+    def odometry(self, odo: Odometry, pose: Pose2D, odom_to_map: Pose2D, correction: Pose2D) -> None:
         vc.log_json(self._ch.odom, topics.odometry_record(self._base_session, odo, pose))
         t = self._t(odo.stamp)
-        if self._ch.pose.has_sinks():
+        if self._ch.pose.has_sinks():  # where the daemon believes the robot is: matched, not odometry
+            robot = correction.compose(pose)
             self._ch.pose.log(
-                foxglove.messages.PoseInFrame(timestamp=t, frame_id=topics.MAP_FRAME, pose=vc.pose3(pose))
+                foxglove.messages.PoseInFrame(timestamp=t, frame_id=topics.MAP_FRAME, pose=vc.pose3(robot))
             )
         if self._ch.tf.has_sinks():
             m = self.cfg.lidar.mount
             self._ch.tf.log(
                 foxglove.messages.FrameTransforms(
                     transforms=[
-                        vc.transform(topics.MAP_FRAME, topics.ODOM_FRAME, odom_to_map, t),
+                        vc.transform(topics.MAP_FRAME, topics.ODOM_FRAME, correction.compose(odom_to_map), t),
                         vc.transform(topics.ODOM_FRAME, topics.BASE_FRAME, odo.pose, t),
                         vc.transform(topics.BASE_FRAME, topics.LASER_FRAME, Pose2D(m.x, m.y, m.theta), t),
                     ]

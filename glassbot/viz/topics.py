@@ -88,7 +88,8 @@ JSON_SCHEMAS: dict[str, dict[str, Any]] = {
     ODOM: {
         "title": "glassbot.Odometry",
         "type": "object",
-        "description": "An odometry reading as the daemon took it, in its session's odom frame and in map",
+        "description": "An odometry reading as the daemon took it, in its session's odom frame and chained "
+        "across sessions (the map frame before scan matching corrects it)",
         "properties": {
             "session": {"type": "integer"},
             "stamp": {"type": "number"},
