@@ -225,7 +225,8 @@ class Daemon:
             return
         self.viz.mapped(mapped)  # before any await: a recording must name every scan the map took
         robot = mapped.robot
-        self.obstacle_age.update(planner.blocked_cells(self.classes, self.cfg.planner), now)
+        blocked = planner.blocked_cells(self.classes, self.cfg.planner)
+        self.obstacle_age.update(blocked, now, revisable=self.pipeline.revisable())
 
         mission = self.mission
         if mission is None or not mission.state.active:

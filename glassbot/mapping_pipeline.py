@@ -28,6 +28,7 @@ from glassbot.config import Config, Goal, Mount
 from glassbot.localization import PoseEstimator
 from glassbot.mapper.factory import make_mapper
 from glassbot.mapper.geometry import sensor_pose
+from glassbot.mapper.glass_aware import GlassAwareMapper
 from glassbot.mapper.grid import GridSpec
 from glassbot.mapper.mapset import SavedMap
 from glassbot.mapper.motion import MotionGate
@@ -146,6 +147,13 @@ class MapPipeline:
         self.near.mark(self.classes)
         self.scans += 1
         return MapStep(scan, robot, sensor, moved)
+
+    def revisable(self) -> npt.NDArray[np.bool_]:
+        """The cells the mapper may still take back without a new echo: panes inferred from mirror
+        images alone (the glass-aware mapper withdraws a pane that later views refute)."""
+        if isinstance(self.mapper, GlassAwareMapper):
+            return self.mapper.inferred_panes
+        return np.zeros(self.grid.shape, dtype=np.bool_)
 
     def snapshot(self) -> tuple[npt.NDArray[np.int8], dict[str, npt.NDArray[Any]]]:
         """Copies of the classes and of every layer worth saving (the map files' content)."""

@@ -6,7 +6,8 @@ failed plan ends the mission at once only when waiting cannot help:
 
 - `OutsideGrid` (the start or the goal is off the map): final;
 - `GoalBlocked` whose blocking cells are *established* (blocked for ``daemon.established_obstacle_s``
-  and more, e.g. a wall the laser has seen for a while): final; at mission start it is refused in
+  and more, e.g. a wall the laser has seen for a while; never a pane inferred from mirror images
+  alone, which later views may withdraw): final; at mission start it is refused in
   the reply, as a ``goto`` into a wall should be;
 - everything else (`StartBlocked`, `GoalBlocked` in fresh cells, `Unreachable` on this map): the
   daemon holds the robot (zero velocity), plans again as the map changes, and fails the mission
@@ -49,9 +50,15 @@ class ObstacleAge:
     def __init__(self, shape: tuple[int, int]) -> None:
         self._since = np.full(shape, np.inf, dtype=np.float64)
 
-    def update(self, blocked: npt.NDArray[np.bool_], now: float) -> None:
-        """The cells blocked in the latest map; a cell that is not restarts its clock."""
+    def update(
+        self, blocked: npt.NDArray[np.bool_], now: float, revisable: npt.NDArray[np.bool_] | None = None
+    ) -> None:
+        """The cells blocked in the latest map; a cell that is not restarts its clock, and so does a
+        `revisable` one (a pane inferred from mirror images alone: later views may withdraw it, so a
+        goal it blocks is waited for, never refused)."""
         b = np.ascontiguousarray(blocked, dtype=np.bool_)
+        if revisable is not None:
+            b = b & ~revisable
         if b.shape != self._since.shape:
             raise ValueError(f"blocked has shape {b.shape}, the grid is {self._since.shape}")
         _age(b.reshape(-1), now, self._since.reshape(-1))

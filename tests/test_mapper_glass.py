@@ -117,6 +117,12 @@ def test_a_pane_at_45_degrees_is_found_along_its_own_line(seed: int) -> None:
     # The pane blocks: its cells are obstacles for the planner.
     for x in (3.0, 4.0):
         assert obstacles_near(m, x, x - 1.0, 0.15) >= 1
+    # Where the pane echoed (near normal incidence, beside the drive) its cells are established like a
+    # wall's; beyond, along its far ends, it is inferred from mirror images alone, and revisable: a
+    # goal there is waited for, not refused (glassbot/replanning.py).
+    inferred, echoed = m.inferred_panes, m.pane_cells & (m.hits > 0)
+    assert inferred.any() and echoed.any()
+    assert not (inferred & ~m.pane_cells).any() and not (inferred & echoed).any()
 
 
 def test_a_pane_with_nothing_to_mirror_is_not_invented() -> None:

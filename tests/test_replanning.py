@@ -69,3 +69,18 @@ def test_obstacle_age_counts_from_the_first_scan_a_cell_is_blocked_and_restarts_
     age.update(blocked, 12.0)
     assert age.blocked_for((1, 1), 12.0) == 0.0
     assert not age.established(((1, 1),), 12.0, 1.0)
+
+
+def test_a_pane_inferred_from_mirror_images_alone_never_becomes_established() -> None:
+    age = ObstacleAge((4, 4))
+    blocked = np.zeros((4, 4), dtype=np.bool_)
+    blocked[1, 1:3] = True  # a wall cell (1, 1) and a pane cell (1, 2) no echo came from
+    inferred = np.zeros_like(blocked)
+    inferred[1, 2] = True
+    for t in (10.0, 12.0, 40.0):
+        age.update(blocked, t, revisable=inferred)
+    assert age.established(((1, 1),), 40.0, 1.0)
+    assert not age.established(((1, 2),), 40.0, 1.0)
+    inferred[1, 2] = False  # an echo came from it after all
+    age.update(blocked, 41.0, revisable=inferred)
+    assert age.established(((1, 2),), 42.0, 1.0)

@@ -167,6 +167,13 @@ class GlassAwareMapper:
     def pane_cells(self) -> npt.NDArray[np.bool_]:
         return self._pane_cells.reshape(self.spec.shape)
 
+    @property
+    def inferred_panes(self) -> npt.NDArray[np.bool_]:
+        """Pane cells no echo came from: inferred from mirror images alone, which later views may
+        withdraw (a new array)."""
+        inferred: npt.NDArray[np.bool_] = self._pane_cells & (self._hits == 0)
+        return inferred.reshape(self.spec.shape)
+
     def layers(self) -> dict[str, npt.NDArray[Any]]:
         out = self.paper.layers()
         out.update(
