@@ -344,6 +344,12 @@ class PlannerConfig(_Section, frozen=True):
     # A start inside the inflation (robot against a wall) is led out to the nearest free cell no
     # farther than this; beyond it the start counts as boxed in (docs/planner.md).
     start_escape_m: NonNegative = 0.5
+    # Cost mode: measure from where in its cell each obstacle lies (a wall's echoes, a pane's segment:
+    # glassbot/planner/surfaces.py), not from its square, so that a door at an angle to the grid passes
+    # as one square to it does; each such obstacle widened by surface_margin_m (the pose's and the
+    # tracking's errors). The safety box reads the same. Off: every obstacle fills its square.
+    surfaces: bool = True
+    surface_margin_m: NonNegative = 0.02
 
 
 class FollowerConfig(_Section, frozen=True):

@@ -39,6 +39,7 @@ from glassbot.mapper import mapset, mirror
 from glassbot.mapping_pipeline import MapPipeline
 from glassbot.mapsnapshot import MapSnapshot
 from glassbot.mission import FailReason, Mission, MissionState
+from glassbot.planner.surfaces import CellSurfaces
 from glassbot.replanning import ObstacleAge, Outcome, PlanRetry, is_final
 from glassbot.sdnotify import Heartbeat, Notifier, keep_alive
 from glassbot.types import LaserScan, Odometry, Pose2D, wrap_angle
@@ -69,8 +70,12 @@ def warm_up(cfg: Config) -> None:
         loc.update_map(scan, pose, m, classes)
     loc.warm_up(scan, classes)  # the wide and the global searches
     m.layers()  # what a map save snapshots (the paper mapper's classes among them)
-    p = planner.plan(classes, (0.0, 0.0), (-1.0, 0.5), grid=grid, config=cfg.planner, robot=cfg.robot)
-    p.blocked_by(classes, begin=0)
+    for surfaces in (None, CellSurfaces.unknown(grid.width * grid.height)):
+        p = planner.plan(
+            classes, (0.0, 0.0), (-1.0, 0.5), grid=grid, config=cfg.planner, robot=cfg.robot,
+            surfaces=surfaces,
+        )  # fmt: skip
+        p.blocked_by(classes, begin=0)
     ObstacleAge(grid.shape).update(planner.blocked_cells(classes, cfg.planner), 0.0)
 
 
@@ -315,14 +320,28 @@ class Daemon:
 
     def _plan(self, pose: Pose2D, goal: tuple[float, float]) -> planner.Plan:
         """A path on the current map; planner.PlanError when there is none. Changes nothing."""
+        pc = self.cfg.planner
+        surfaces = None
+        if pc.surfaces and pc.mode == "cost":
+            surfaces = self.pipeline.surfaces(planner.blocked_cells(self.classes, pc), pc.surface_margin_m)
         return planner.plan(
             self.classes,
             (pose.x, pose.y),
             goal,
             grid=self.grid,
-            config=self.cfg.planner,
+            config=pc,
             robot=self.cfg.robot,
+            surfaces=surfaces,
         )
+
+    def _surfaces_of(self, cells: npt.NDArray[np.int64]) -> CellSurfaces | None:
+        """Where in their cells the obstacles of `cells` (flat) lie, as the planner reads them."""
+        pc = self.cfg.planner
+        if not (pc.surfaces and pc.mode == "cost"):
+            return None
+        blocked = np.zeros(self.grid.shape, dtype=np.bool_)
+        blocked.reshape(-1)[cells] = True
+        return self.pipeline.surfaces(blocked, pc.surface_margin_m)
 
     def _follow(self, new: planner.Plan) -> None:
         """Drive the current mission along `new`."""
@@ -380,7 +399,9 @@ class Daemon:
         robot = self.cfg.robot
         if safety.beam_ahead(sc, scan, self.cfg.lidar.mount, v, robot=robot, reach=reach):
             return safety.Hold.OBSTACLE_AHEAD
-        if safety.mapped_obstacle_ahead(sc, self.classes, self.grid, pose, v, robot=robot, reach=reach):
+        if safety.mapped_obstacle_ahead(
+            sc, self.classes, self.grid, pose, v, robot=robot, reach=reach, surfaces=self._surfaces_of
+        ):
             return safety.Hold.MAPPED_OBSTACLE_AHEAD
         return None
 

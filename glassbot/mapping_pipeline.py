@@ -33,6 +33,8 @@ from glassbot.mapper.grid import GridSpec
 from glassbot.mapper.mapset import SavedMap
 from glassbot.mapper.motion import MotionGate
 from glassbot.mapper.near import NearRangeObstacles
+from glassbot.planner.surfaces import CellSurfaces
+from glassbot.planner.surfaces import build as build_surfaces
 from glassbot.pose_buffer import PoseBuffer
 from glassbot.resume import mark, resume
 from glassbot.types import LaserScan, Odometry, Pose2D
@@ -148,6 +150,18 @@ class MapPipeline:
         self.scans += 1
         return MapStep(scan, robot, sensor, moved)
 
+    def surfaces(self, blocked: npt.NDArray[np.bool_], margin_m: float) -> CellSurfaces | None:
+        """Where in their cells the obstacles of `blocked` (H, W) lie, for the planner and the safety
+        box (glassbot/planner/surfaces.py): the sub-squares their direct and close-range echoes fell
+        in, a found pane's piece. None with the paper's mapper (no echoes of its own): every obstacle
+        fills its square."""
+        m = self.mapper
+        if not isinstance(m, GlassAwareMapper):
+            return None
+        masks = (m.hit_mask | self.near.mask).reshape(-1)
+        panes = np.flatnonzero(blocked.reshape(-1) & m.pane_cells.reshape(-1))
+        return build_surfaces(self.grid, masks, panes, panes=m.panes(), margin_m=margin_m)
+
     def revisable(self) -> npt.NDArray[np.bool_]:
         """The cells the mapper may still take back without a new echo: panes inferred from mirror
         images alone (the glass-aware mapper withdraws a pane that later views refute)."""
@@ -159,6 +173,7 @@ class MapPipeline:
         """Copies of the classes and of every layer worth saving (the map files' content)."""
         layers = {name: np.array(layer, copy=True) for name, layer in self.mapper.layers().items()}
         layers["near_hits"] = self.near.hits.copy()
+        layers["near_mask"] = self.near.mask.copy()
         layers.update(self.localizer.layers())
         return self.classes.copy(), layers
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import enum
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,6 +21,7 @@ from glassbot.config import Mount, RobotConfig, SafetyConfig
 from glassbot.mapper.grid import CellClass, GridSpec
 from glassbot.mapper.near import SELF_RANGE_M
 from glassbot.mission import FailReason
+from glassbot.planner.surfaces import PANE_RADIUS_M, CellSurfaces
 from glassbot.types import LaserScan, Odometry, Pose2D
 
 
@@ -119,8 +121,11 @@ def mapped_obstacle_ahead(
     *,
     robot: RobotConfig,
     reach: float = math.inf,
+    surfaces: Callable[[npt.NDArray[np.int64]], CellSurfaces | None] | None = None,
 ) -> bool:
-    """An OBSTACLE cell of the map inside the stopping box (glass the laser no longer sees)."""
+    """An OBSTACLE cell of the map inside the stopping box (glass the laser no longer sees). With
+    `surfaces` (the capsules of given flat cells: glassbot/planner/surfaces.py), a cell whose obstacle
+    is known to lie outside the box does not count: the planner passes a doorway as near its jambs."""
     if v <= 0.0:
         return False
     depth, half = _stopping_box(cfg, robot, v, reach)
@@ -133,4 +138,47 @@ def mapped_obstacle_ahead(
     wy = pose.y + s * fx + c * fy
     rows, cols = grid.world_to_cells(wx.ravel(), wy.ravel())
     ok = (rows >= 0) & (rows < grid.height) & (cols >= 0) & (cols < grid.width)
-    return bool((classes[rows[ok], cols[ok]] == CellClass.OBSTACLE).any())
+    rows, cols = rows[ok], cols[ok]
+    hit = classes[rows, cols] == CellClass.OBSTACLE
+    if not hit.any():
+        return False
+    if surfaces is None:
+        return True
+    cells = np.unique(rows[hit].astype(np.int64) * grid.width + cols[hit])
+    where = surfaces(cells)
+    if where is None:
+        return True
+
+    def local(x: float, y: float) -> tuple[float, float]:
+        dx, dy = x - pose.x, y - pose.y
+        return c * dx + s * dy, -s * dx + c * dy
+
+    for k in cells:
+        if np.isfinite(where.x0[k]):  # a pane's piece
+            a, b = local(where.x0[k], where.y0[k]), local(where.x1[k], where.y1[k])
+            if _segment_meets_box(a, b, depth, half, PANE_RADIUS_M + where.margin):
+                return True
+        elif where.mask[k]:  # the sub-squares its echoes fell in
+            for x0, y0, x1, y1 in where.sub_squares(grid, int(k)):
+                centre = local(0.5 * (x0 + x1), 0.5 * (y0 + y1))
+                slack = 0.5 * math.hypot(x1 - x0, y1 - y0) + where.margin
+                if _segment_meets_box(centre, centre, depth, half, slack):
+                    return True
+        else:
+            return True  # anywhere in its square
+    return False
+
+
+def _segment_meets_box(
+    a: tuple[float, float], b: tuple[float, float], depth: float, half: float, radius: float
+) -> bool:
+    """Whether the segment a-b comes within `radius` of the box [0, depth] × [-half, half]."""
+    n = max(2, math.ceil(math.hypot(b[0] - a[0], b[1] - a[1]) / 0.005) + 1)
+    for t in np.linspace(0.0, 1.0, n):
+        x = a[0] + t * (b[0] - a[0])
+        y = a[1] + t * (b[1] - a[1])
+        dx = max(0.0 - x, 0.0, x - depth)
+        dy = max(-half - y, 0.0, y - half)
+        if math.hypot(dx, dy) <= radius:
+            return True
+    return False

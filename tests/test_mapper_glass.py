@@ -14,8 +14,9 @@ import numpy as np
 import pytest
 
 from glassbot.config import MapperConfig, Mount
+from glassbot.mapper import mirror
 from glassbot.mapper.geometry import sensor_pose
-from glassbot.mapper.glass_aware import GlassAwareMapper
+from glassbot.mapper.glass_aware import GlassAwareMapper, PaneLine
 from glassbot.mapper.grid import CellClass, GridSpec
 from glassbot.mapper.motion import MotionGate
 from glassbot.mapper.transparent import TransparentMapper
@@ -153,3 +154,42 @@ def test_on_the_papers_room_the_glass_aware_map_finds_the_panes_and_drops_the_gh
         assert r.glass_aware.pane_recall >= 0.9
         assert r.glass_aware.phantoms <= 0.5 * r.raw.phantoms
         assert r.glass_aware.error_rate_truth < r.raw.error_rate_truth
+
+
+def test_a_pane_bounded_by_a_post_ends_where_the_post_begins() -> None:
+    # Evidence for a pane along y = 3 from x = 1.0 to 2.85, a post's echoes in the cell at x 3.0-3.15
+    # (one bin on from the evidence), a doorway beyond. The pane reaches the post, and no farther:
+    # drawn across the post's bin it would take 15 cm of the doorway (the post's cell is an obstacle
+    # of its own).
+    spec = GridSpec(0.15, 40, 40, 0.0, 0.0)
+    m = GlassAwareMapper(spec, MapperConfig())
+    row, post = spec.world_to_cell(3.05, 3.0)
+    m.hits[row, post] = 50
+    n_bins = math.ceil(2.0 * m._reach / spec.resolution) + 1
+    line = PaneLine(math.pi / 2.0, 3.0, -m._reach, np.zeros((mirror.N_VERDICTS, n_bins), np.float32), 0, 0)
+    for x in np.arange(1.0, 2.85, 0.05):  # along-coordinate a = -x on this line
+        b = math.floor((-x - line.a_min) / spec.resolution)
+        line.counts[mirror.V_MATCH, b] += 10.0
+    (a0, a1), *rest = m._segments(line)
+    assert not rest
+    xs = sorted(x for x, _ in line.endpoints(a0, a1))
+    # Widened beyond its evidence (2.85) to the post's bin, which it stops short of: the bins of the
+    # line are a cell long, not aligned with the grid; the post's cell begins at x = 3.0.
+    assert 2.85 < xs[1] <= 3.0
+    assert xs[0] <= 1.05
+
+
+def test_each_cell_keeps_where_in_it_its_direct_echoes_fell() -> None:
+    # The south wall (y = 0) lies 0.05 m into its cells (y -0.05 to 0.10 on this grid): its echoes
+    # fill the second of four rows of sub-squares (0.0375-0.075), and noise perhaps the ones beside
+    # it, never the last (6 cm and more from the wall). The planner reads these (planner/surfaces.py).
+    w = world([])
+    m = drive(w, (1.0, 1.0), (4.0, 1.0), steps=80)
+    spec = m.spec
+    row, _ = spec.world_to_cell(2.0, 0.0)
+    assert spec.origin_y + row * spec.resolution == pytest.approx(-0.05)
+    cols = [spec.world_to_cell(x, 0.0)[1] for x in np.arange(1.0, 4.0, 0.15)]
+    masks = m.hit_mask[row, cols].astype(np.int64)
+    assert (m.hits[row, cols] > 0).all() and (masks > 0).all()
+    rows_of = [[(mask >> (4 * r)) & 0xF != 0 for r in range(4)] for mask in masks]
+    assert all(r[1] for r in rows_of) and not any(r[3] for r in rows_of)

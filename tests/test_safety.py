@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -8,6 +9,8 @@ from glassbot import safety
 from glassbot.config import Mount, RobotConfig, SafetyConfig
 from glassbot.mapper.grid import CellClass, GridSpec
 from glassbot.mission import FailReason
+from glassbot.planner import surfaces
+from glassbot.planner.surfaces import CellSurfaces
 from glassbot.types import LaserScan, Odometry, Pose2D
 
 CFG = SafetyConfig()
@@ -120,3 +123,26 @@ def test_the_box_is_as_wide_and_as_far_ahead_as_the_robots_footprint() -> None:
     assert not safety.mapped_obstacle_ahead(CFG, classes, grid, Pose2D(0, 0, 0), 0.1, robot=P3DX)
     wide = RobotConfig(width_m=0.7)
     assert safety.mapped_obstacle_ahead(CFG, classes, grid, Pose2D(0, 0, 0), 0.1, robot=wide)
+
+
+def test_a_cell_whose_echoes_lie_beside_the_box_does_not_hold_the_robot() -> None:
+    # A jamb's cell spans y 0.15-0.30, inside the box's sampled width (half of 0.381 m), but its echoes
+    # fell in its outer sub-squares (y ≥ 0.2625): beside the robot passing a doorway, not ahead of it.
+    grid = GridSpec(0.15, 40, 40, -3.0, -3.0)
+    classes = np.full(grid.shape, CellClass.FREE, dtype=np.int8)
+    r, c = grid.world_to_cell(0.3, 0.25)
+    classes[r, c] = CellClass.OBSTACLE
+    cell = r * grid.width + c
+    masks = np.zeros(grid.width * grid.height, np.uint16)
+    pose, v = Pose2D(0, 0, 0), 0.1
+
+    def where(bits: int) -> Callable[[np.ndarray], CellSurfaces]:
+        masks[cell] = bits
+        return lambda cells: surfaces.build(grid, masks, np.zeros(0, np.int64), panes=[], margin_m=0.02)
+
+    assert safety.mapped_obstacle_ahead(CFG, classes, grid, pose, v, robot=P3DX)
+    top_row = 0b1111 << (3 * surfaces.SUB)
+    assert not safety.mapped_obstacle_ahead(CFG, classes, grid, pose, v, robot=P3DX, surfaces=where(top_row))
+    assert safety.mapped_obstacle_ahead(CFG, classes, grid, pose, v, robot=P3DX, surfaces=where(0b1111))
+    # Unknown where in the cell: the whole square counts, as without surfaces.
+    assert safety.mapped_obstacle_ahead(CFG, classes, grid, pose, v, robot=P3DX, surfaces=where(0))

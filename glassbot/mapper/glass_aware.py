@@ -106,6 +106,7 @@ class GlassAwareMapper:
         self.paper = TransparentMapper(spec, config)
         size = spec.width * spec.height
         self._hits = np.zeros(size, dtype=np.int32)
+        self._hit_mask = np.zeros(size, dtype=np.uint16)  # where in each cell direct echoes fell
         self._ghosts = np.zeros(size, dtype=np.int32)
         self._view_x = np.zeros(size, dtype=np.float32)
         self._view_y = np.zeros(size, dtype=np.float32)
@@ -160,6 +161,11 @@ class GlassAwareMapper:
         return self._hits.reshape(self.spec.shape)
 
     @property
+    def hit_mask(self) -> npt.NDArray[np.uint16]:
+        """Per cell, the sub-squares its direct echoes fell in (`mirror.sub_bit`)."""
+        return self._hit_mask.reshape(self.spec.shape)
+
+    @property
     def ghosts(self) -> npt.NDArray[np.int32]:
         return self._ghosts.reshape(self.spec.shape)
 
@@ -178,6 +184,7 @@ class GlassAwareMapper:
         out = self.paper.layers()
         out.update(
             hits=self.hits.copy(),
+            hit_mask=self.hit_mask.copy(),
             ghosts=self.ghosts.copy(),
             panes=self.pane_cells.copy(),
             classes=self.classify(),
@@ -235,6 +242,7 @@ class GlassAwareMapper:
             sx, sy, dirx, diry, ranges, rssi, ghost, pane_t, *common,
             self._hits, self._ghosts, self._view_x, self._view_y, self._rsum, self._rcount, self._behind,
             self._pos_x, self._pos_y, self._nearest, self._scan_index, self._last_scan, self._scans,
+            self._hit_mask,
         )  # fmt: skip
         if not g.mirror:
             return
@@ -522,9 +530,14 @@ class GlassAwareMapper:
                     continue
                 if float(strong[b0 : b1 + 1].sum()) > matched:
                     continue  # the "ghosts" are as strong as their sources: a symmetric room, no mirror
-            b0 = self._bounded(b0, -1, solid, refuted)
-            b1 = self._bounded(b1, +1, solid, refuted)
-            out.append((line.a_min + b0 * res, line.a_min + (b1 + 1) * res))
+            # Widened to a post or frame, the pane ends where that bin begins: the post's cell is an
+            # obstacle of its own (its echoes), and a pane drawn across it would reach a bin past it,
+            # into a doorway beside the post.
+            w0 = self._bounded(b0, -1, solid, refuted)
+            w1 = self._bounded(b1, +1, solid, refuted)
+            a0 = line.a_min + (w0 + 1 if w0 < b0 else b0) * res
+            a1 = line.a_min + (w1 if w1 > b1 else b1 + 1) * res
+            out.append((a0, a1))
         return out
 
     def _solid_bins(self, line: PaneLine) -> npt.NDArray[np.bool_]:

@@ -69,6 +69,20 @@ def cell_at(x: float, y: float, origin_x: float, origin_y: float, res: float, wi
     return -1
 
 
+# A cell's echoes mark where in it they fell, on a SUB × SUB grid of bits (glassbot/planner/surfaces.py).
+SUB = 4
+
+
+@njit
+def sub_bit(x: float, y: float, origin_x: float, origin_y: float, res: float) -> int:
+    """The bit of the sub-square of its cell that (x, y) lies in (row-major, SUB × SUB)."""
+    fx = (x - origin_x) / res
+    fy = (y - origin_y) / res
+    sx = min(SUB - 1, max(0, int((fx - math.floor(fx)) * SUB)))
+    sy = min(SUB - 1, max(0, int((fy - math.floor(fy)) * SUB)))
+    return 1 << (sy * SUB + sx)
+
+
 @njit
 def is_weaker(  # noqa: PLR0917 (a numba kernel)
     beam_rssi: float, cell: int, rsum: F32Array, rcount: I32Array, margin: float, use_rssi: bool
@@ -612,11 +626,12 @@ def add_echoes(  # noqa: PLR0917 (a numba kernel)
     scan: int,
     last_scan: I32Array,
     scans: I32Array,
+    sub_mask: npt.NDArray[np.uint16],
 ) -> None:
     """Count each echo in its cell: as a ghost, or as a direct hit with its viewpoint, position,
-    RSSI and the nearest range it was seen from (and as `behind` a known pane when the beam went
-    through one first). `scans` counts the scans (numbered `scan`) that hit a cell directly: a
-    wall two metres away takes some sixteen beams of one scan."""
+    RSSI, the nearest range it was seen from and the sub-square it fell in (`sub_mask`), and as
+    `behind` a known pane when the beam went through one first. `scans` counts the scans (numbered
+    `scan`) that hit a cell directly: a wall two metres away takes some sixteen beams of one scan."""
     for i in range(ranges.shape[0]):
         r = ranges[i]
         if r <= 0.0:
@@ -632,6 +647,7 @@ def add_echoes(  # noqa: PLR0917 (a numba kernel)
         hits[c] += 1
         pos_x[c] += sx + r * dirx[i]
         pos_y[c] += sy + r * diry[i]
+        sub_mask[c] |= sub_bit(sx + r * dirx[i], sy + r * diry[i], origin_x, origin_y, res)
         nearest[c] = min(nearest[c], r)
         if last_scan[c] != scan:
             last_scan[c] = scan
@@ -673,6 +689,7 @@ def compile_kernels() -> None:
     add_echoes(
         0.1, 0.1, d, d, f, f, b, pane_t, *grid, i32, i32.copy(), f32, f32.copy(), f32.copy(), i32.copy(),
         cells, f32.copy(), f32.copy(), np.full(w * h, np.inf, dtype=np.float32), 1, i32.copy(), i32.copy(),
+        np.zeros(w * h, dtype=np.uint16),
     )  # fmt: skip
     reclassify_cells(
         i32, i32.copy(), f32, f32.copy(), f32.copy(), i32.copy(), True, 1.0, panes, 1, *grid,

@@ -25,4 +25,8 @@ def restore_mapper(
             target[...] = layers[name]
         else:
             missing.append(name)
+    # Where in their cells the echoes fell (saves before it: none, the planner takes whole squares).
+    mask = layers.get("hit_mask")
+    if mask is not None and mask.shape == mapper.spec.shape:
+        mapper.hit_mask[...] = mask
     return missing

@@ -37,9 +37,12 @@ import numpy.typing as npt
 
 from glassbot.config import PlannerConfig, RobotConfig
 from glassbot.jit import njit
+from glassbot.mapper.mirror import SUB
 from glassbot.planner.layout import BoolGrid
+from glassbot.planner.surfaces import PANE_RADIUS_M, CellSurfaces
 
 CostMap = npt.NDArray[np.uint8]
+F64 = npt.NDArray[np.float64]
 
 BLOCKED = 254
 LETHAL = 253  # from here up the planner never enters a cell
@@ -164,3 +167,164 @@ def inflation_costs(
     """The ``(H, W)`` uint8 cell costs of a blocked grid (BLOCKED, LETHAL, 252 .. 0)."""
     table, big_r = cost_table(config, robot, resolution)
     return inflation_costs_padded(blocked, table, big_r)[1:-1, 1:-1]
+
+
+@njit
+def _segment_distance(px: float, py: float, x0: float, y0: float, x1: float, y1: float) -> float:  # noqa: PLR0917 (a numba helper)
+    dx = x1 - x0
+    dy = y1 - y0
+    dd = dx * dx + dy * dy
+    t = 0.0 if dd <= 0.0 else max(0.0, min(1.0, ((px - x0) * dx + (py - y0) * dy) / dd))
+    return math.hypot(px - x0 - t * dx, py - y0 - t * dy)
+
+
+@njit
+def _box_distance(px: float, py: float, x0: float, y0: float, size: float) -> float:
+    """From (px, py) to the square [x0, x0 + size] × [y0, y0 + size] (0 inside)."""
+    dx = max(x0 - px, 0.0, px - x0 - size)
+    dy = max(y0 - py, 0.0, py - y0 - size)
+    return math.hypot(dx, dy)
+
+
+@njit
+def _cell_distance(  # noqa: PLR0917 (a numba helper)
+    qx: float,
+    qy: float,
+    k: int,
+    bx: float,
+    by: float,
+    x0: npt.NDArray[np.float64],
+    y0: npt.NDArray[np.float64],
+    x1: npt.NDArray[np.float64],
+    y1: npt.NDArray[np.float64],
+    mask: npt.NDArray[np.uint16],
+    margin: float,
+    pane_radius: float,
+    sub: int,
+    resolution: float,
+) -> float:
+    """From (qx, qy) to the obstacle of blocked cell k, whose square starts at (bx, by): its pane
+    piece, its echoes' sub-squares, or its square, less the margins."""
+    if not math.isnan(x0[k]):
+        return _segment_distance(qx, qy, x0[k], y0[k], x1[k], y1[k]) - pane_radius - margin
+    m = int(mask[k])
+    if m == 0:
+        return _box_distance(qx, qy, bx, by, resolution)
+    size = resolution / sub
+    best = np.inf
+    for bit in range(sub * sub):
+        if m >> bit & 1:
+            sy = bit // sub
+            sx = bit - sy * sub
+            best = min(best, _box_distance(qx, qy, bx + sx * size, by + sy * size, size))
+    return best - margin
+
+
+@njit
+def _surface_costs(  # noqa: PLR0917 (a numba kernel: positional arrays)
+    raw: npt.NDArray[np.bool_],
+    x0: npt.NDArray[np.float64],
+    y0: npt.NDArray[np.float64],
+    x1: npt.NDArray[np.float64],
+    y1: npt.NDArray[np.float64],
+    mask: npt.NDArray[np.uint16],
+    margin: float,
+    pane_radius: float,
+    sub: int,
+    resolution: float,
+    off_r: npt.NDArray[np.int64],
+    off_c: npt.NDArray[np.int64],
+    off_d: npt.NDArray[np.float64],
+    lethal_d: float,
+    inscribed: float,
+    inflation: float,
+    scaling: float,
+    squares: CostMap,
+    out: CostMap,
+) -> None:
+    """The costs on squares (`squares`, padded) where those call a cell free to enter; where they
+    call it lethal, the cost from each blocked cell's obstacle where its surface says (grid frame:
+    the origin at 0, 0). Only there can knowing where in its cell an obstacle lies change what the
+    robot may do; elsewhere a cost on squares is a little dearer than the exact one, never cheaper.
+    The blocked cells round a cell are visited nearest first (`off_*`, sorted by centre distance)
+    until none can be nearer than the nearest found: half a diagonal and the margins nearer than
+    its centre."""
+    h, w = raw.shape
+    slack = resolution * math.sqrt(2.0) / 2.0 + pane_radius + margin
+    for r in range(h):
+        dst = out[r + 1]
+        for c in range(w):
+            if raw[r, c]:
+                dst[c + 1] = BLOCKED
+                continue
+            if squares[r + 1, c + 1] < LETHAL:
+                dst[c + 1] = squares[r + 1, c + 1]
+                continue
+            qx = (c + 0.5) * resolution
+            qy = (r + 0.5) * resolution
+            best = np.inf
+            for i in range(off_d.shape[0]):
+                if off_d[i] - slack >= best:
+                    break
+                rr = r + off_r[i]
+                cc = c + off_c[i]
+                if rr < 0 or rr >= h or cc < 0 or cc >= w or not raw[rr, cc]:
+                    continue
+                d = _cell_distance(
+                    qx, qy, rr * w + cc, cc * resolution, rr * resolution, x0, y0, x1, y1, mask, margin,
+                    pane_radius, sub, resolution,
+                )  # fmt: skip
+                best = min(best, d)
+            if best <= lethal_d * (1.0 + _REL_TOL):
+                dst[c + 1] = LETHAL
+            elif best > inflation:
+                dst[c + 1] = 0
+            else:
+                v = math.floor(MAX_COST * math.exp(-scaling * (best - inscribed)) + 0.5)
+                dst[c + 1] = min(MAX_COST, v)
+
+
+@functools.lru_cache(maxsize=8)
+def _offsets(big_r: int, resolution: float) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], F64]:
+    """The cell offsets within `big_r`, nearest first, and their centre distances (m)."""
+    dr, dc = np.mgrid[-big_r : big_r + 1, -big_r : big_r + 1]
+    d = np.hypot(dr, dc).ravel() * resolution
+    order = np.argsort(d, kind="stable")
+    out = (dr.ravel()[order].astype(np.int64), dc.ravel()[order].astype(np.int64), d[order])
+    for a in out:
+        a.flags.writeable = False
+    return out
+
+
+def surface_costs_padded(
+    blocked: BoolGrid,
+    surfaces: CellSurfaces,
+    origin: tuple[float, float],
+    *,
+    config: PlannerConfig,
+    robot: RobotConfig,
+    resolution: float,
+) -> CostMap:
+    """The cell costs of `blocked` with each blocked cell's obstacle where its surface says (see
+    `glassbot.planner.surfaces`), in the padded layout with a BLOCKED border. Pane pieces are in
+    world metres; `origin` is the grid's."""
+    raw = np.ascontiguousarray(blocked, dtype=np.bool_)
+    if raw.ndim != 2:
+        raise ValueError(f"a grid must be 2-D, got shape {raw.shape}")
+    h, w = raw.shape
+    if surfaces.x0.shape[0] != h * w:
+        raise ValueError(f"surfaces hold {surfaces.x0.shape[0]} cells, the grid {h * w}")
+    table, big_r = cost_table(config, robot, resolution)
+    squares = inflation_costs_padded(raw, table, big_r)
+    out = np.empty((h + 2, w + 2), dtype=np.uint8)
+    out[[0, -1], :] = BLOCKED
+    out[:, [0, -1]] = BLOCKED
+    ox, oy = origin
+    off_r, off_c, off_d = _offsets(big_r, resolution)
+    _surface_costs(
+        raw, surfaces.x0 - ox, surfaces.y0 - oy, surfaces.x1 - ox, surfaces.y1 - oy, surfaces.mask,
+        surfaces.margin, PANE_RADIUS_M, SUB, resolution, off_r, off_c, off_d,
+        robot.inscribed_radius_m + config.lethal_margin_m, robot.inscribed_radius_m,
+        config.inflation_radius_m, config.cost_scaling_factor, squares, out,
+    )  # fmt: skip
+    return out

@@ -51,6 +51,7 @@ from glassbot.planner.inflate import disk_offsets, inflate_padded, inflation_rad
 from glassbot.planner.layout import BoolGrid, CostGrid, interior, padded_blocked
 from glassbot.planner.policy import blocked_cells, blocking_table, why_blocked
 from glassbot.planner.prune import prune_indices, prune_padded
+from glassbot.planner.surfaces import CellSurfaces
 from glassbot.planner.watch import first_blocked_cell
 from glassbot.planner.wavefront import wavefront_padded
 
@@ -75,6 +76,8 @@ class Plan:
     _block_level: int = field(repr=False)  # _surface >= this: the robot's centre may not be there
     _table: BoolGrid = field(repr=False)
     _disk: tuple[CellPath, CellPath] = field(repr=False)
+    # The cells blocked when planned on where in them the obstacles lie (surfaces): (0, 0) otherwise.
+    _planned: BoolGrid = field(repr=False, default_factory=lambda: np.zeros((0, 0), dtype=np.bool_))
 
     @property
     def cells(self) -> list[Cell]:
@@ -100,7 +103,11 @@ class Plan:
         rows = np.ascontiguousarray(self.path[:, 0])
         cols = np.ascontiguousarray(self.path[:, 1])
         disk_r, disk_c = self._disk
-        return int(first_blocked_cell(cls, self._table, rows, cols, disk_r, disk_c, self.escape_cells, begin))
+        return int(
+            first_blocked_cell(
+                cls, self._table, rows, cols, disk_r, disk_c, self.escape_cells, begin, self._planned
+            )
+        )
 
     def blocked_by(self, classes: npt.NDArray[np.int8], begin: int = 0) -> bool:
         """True when the grid path from `begin` on is blocked (or unusable) in the newer map `classes`."""
@@ -118,7 +125,11 @@ class _Mode:
     radius_text: str
 
 
-def _paper_mode(raw: BoolGrid, cfg: PlannerConfig, robot: RobotConfig, resolution: float) -> _Mode:
+def _paper_mode(
+    raw: BoolGrid, cfg: PlannerConfig, robot: RobotConfig, grid: GridSpec, surfaces: CellSurfaces | None
+) -> _Mode:
+    """Algorithm 3's inflation by a disk over whole cells (`surfaces` are not the paper's)."""
+    resolution = grid.resolution
     radius = inflation_radius_m(cfg, robot)
     inflated = inflate_padded(raw, radius / resolution)
     text = (
@@ -128,14 +139,28 @@ def _paper_mode(raw: BoolGrid, cfg: PlannerConfig, robot: RobotConfig, resolutio
     return _Mode(inflated.view(np.uint8), 1, radius / resolution, "inside the inflation", text)
 
 
-def _cost_mode(raw: BoolGrid, cfg: PlannerConfig, robot: RobotConfig, resolution: float) -> _Mode:
+def _cost_mode(
+    raw: BoolGrid, cfg: PlannerConfig, robot: RobotConfig, grid: GridSpec, surfaces: CellSurfaces | None
+) -> _Mode:
+    resolution = grid.resolution
     table, reach = cost_mode.cost_table(cfg, robot, resolution)
     radius = cost_mode.lethal_radius_m(cfg, robot, resolution)
     text = (
         f"{radius:.2f} m (inscribed radius {robot.inscribed_radius_m:.2f} m + half a cell diagonal "
         f"{cost_mode.half_diagonal_m(resolution):.2f} m + margin {cfg.lethal_margin_m:.2f} m)"
     )
-    surface = cost_mode.inflation_costs_padded(raw, table, reach)
+    if surfaces is None:
+        surface = cost_mode.inflation_costs_padded(raw, table, reach)
+    else:
+        origin = (grid.origin_x, grid.origin_y)
+        surface = cost_mode.surface_costs_padded(
+            raw, surfaces, origin, config=cfg, robot=robot, resolution=resolution
+        )
+        text = (
+            f"{robot.inscribed_radius_m + cfg.lethal_margin_m:.2f} m (inscribed radius "
+            f"{robot.inscribed_radius_m:.2f} m + margin {cfg.lethal_margin_m:.2f} m) of where in their "
+            f"cells the obstacles lie (or {radius:.2f} m of a cell's centre, where that is not known)"
+        )
     region = "too near an obstacle (the robot would touch it, whatever its heading)"
     return _Mode(surface, cost_mode.LETHAL, radius / resolution, region, text)
 
@@ -181,13 +206,15 @@ def plan(
     grid: GridSpec | None = None,
     config: PlannerConfig | None = None,
     robot: RobotConfig | None = None,
+    surfaces: CellSurfaces | None = None,
 ) -> Plan:
     """Plan from `start` to `goal` (world metres) over the mapper's `classes` (int8 `CellClass` array).
 
     `grid` places the array in the world (default: 15 cm cells, origin at (0, 0)); `config` holds the
     mode and the policies (default: `PlannerConfig()`), `robot` the footprint (default:
-    `RobotConfig()`, the P3-DX). Raises a `PlanError` subclass when there is no plan (see the module
-    docstring).
+    `RobotConfig()`, the P3-DX). With `surfaces` (cost mode) the costs are measured from where in its
+    cell each obstacle lies (`glassbot.planner.surfaces`), not from its square. Raises a `PlanError`
+    subclass when there is no plan (see the module docstring).
     """
     cfg = config if config is not None else PlannerConfig()
     bot = robot if robot is not None else RobotConfig()
@@ -203,7 +230,7 @@ def plan(
     g_cell = _cell_of(g, goal_xy, "goal")
 
     raw = blocked_cells(cls, cfg)
-    mode = (_cost_mode if cfg.mode == "cost" else _paper_mode)(raw, cfg, bot, g.resolution)
+    mode = (_cost_mode if cfg.mode == "cost" else _paper_mode)(raw, cfg, bot, g, surfaces)
     surface, level = mode.surface, mode.block_level
     disk = disk_offsets(mode.radius_cells)
 
@@ -316,6 +343,7 @@ def plan(
         _block_level=level,
         _table=blocking_table(cfg),
         _disk=disk,
+        _planned=raw if surfaces is not None and cfg.mode == "cost" else np.zeros((0, 0), dtype=np.bool_),
     )
 
 

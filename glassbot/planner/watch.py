@@ -26,14 +26,19 @@ def first_blocked_cell(  # noqa: PLR0917 (a numba kernel: positional arrays)
     disk_c: CellPath,
     bare_until: int,
     begin: int,
+    planned: BoolGrid,
 ) -> int:
     """Index of the first path cell from `begin` that is blocked or inflated under `table`; -1: none.
 
     Cells before `bare_until` (a start escape, inside the inflation by design) are only checked for
-    being blocked themselves. Values that are not a class count as blocked.
+    being blocked themselves. Values that are not a class count as blocked. A non-empty `planned`
+    (H, W) marks the cells blocked when the path was planned on where in them the obstacles lie
+    (`glassbot.planner.surfaces`): the path may pass nearer them than the disk, so only a cell
+    blocked since, or the path's own, stops it.
     """
     h, w = classes.shape
     n_classes = table.shape[0]
+    known = planned.shape[0] == h and planned.shape[1] == w
     for i in range(begin, rows.shape[0]):
         r = rows[i]
         c = cols[i]
@@ -45,5 +50,7 @@ def first_blocked_cell(  # noqa: PLR0917 (a numba kernel: positional arrays)
                 continue
             v = classes[rr, cc]
             if v < 0 or v >= n_classes or table[v]:
+                if known and planned[rr, cc] and (rr != r or cc != c):
+                    continue
                 return i
     return -1

@@ -1,0 +1,178 @@
+"""Planning on where in their cells the obstacles lie (glassbot/planner/surfaces.py).
+
+The obstacles' positions come the way the daemon gets them: points on the world's surfaces (as a
+scan's echoes would lie) fed into the matcher's echo statistics (localization/field.py), and the
+cells the world's surfaces pass through blocked, as a mapper marks them.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from glassbot.config import PlannerConfig, RobotConfig
+from glassbot.mapper.grid import CellClass, GridSpec
+from glassbot.mapper.mirror import sub_bit
+from glassbot.planner import LETHAL, Unreachable, plan
+from glassbot.planner import surfaces as sf
+from glassbot.planner.costs import inflation_costs, surface_costs_padded
+from glassbot.planner.surfaces import CellSurfaces
+from glassbot.sim.world import World
+from glassbot.types import Pose2D
+
+ROBOT = RobotConfig()
+COST = PlannerConfig()
+MARGIN = PlannerConfig().surface_margin_m
+DOOR = 0.80
+
+
+def rotated(x: float, y: float, angle_deg: float) -> list[float]:
+    a = math.radians(angle_deg)
+    return [x * math.cos(a) - y * math.sin(a), x * math.sin(a) + y * math.cos(a)]
+
+
+def door_world(angle_deg: float) -> World:
+    """A 10 cm wall across a 6 m × 6 m room, at `angle_deg` to the grid, with a 0.80 m door between
+    two 5 cm jambs; the start and the goal 1.2 m either side of the door."""
+
+    def pt(x: float, y: float) -> list[float]:
+        return rotated(x, y, angle_deg)
+
+    half = DOOR / 2.0
+    jamb = 0.05
+    room = [pt(-3.0, -3.0), pt(3.0, -3.0), pt(3.0, 3.0), pt(-3.0, 3.0)]
+    end = half + jamb
+    wall = [
+        {"points": [pt(-3.0, -0.05), pt(-end, -0.05), pt(-end, 0.05), pt(-3.0, 0.05)], "closed": True},
+        {"points": [pt(end, -0.05), pt(3.0, -0.05), pt(3.0, 0.05), pt(end, 0.05)], "closed": True},
+    ]
+    jambs = [
+        {"center": pt(s * (half + jamb / 2.0), 0.0), "size": [jamb, 0.1], "angle_deg": angle_deg}
+        for s in (-1.0, 1.0)
+    ]
+    start, goal = pt(0.0, -1.2), pt(0.0, 1.2)
+    return World.from_mapping(
+        {
+            "version": 1,
+            "name": "door",
+            "walls": [{"points": room, "closed": True}, *wall],
+            "posts": jambs,
+            "start": {"x": start[0], "y": start[1], "theta_deg": angle_deg + 90.0},
+            "goals": {"beyond": {"x": goal[0], "y": goal[1], "theta_deg": 0.0}},
+        }
+    )
+
+
+def grid_over(w: World, shift: float) -> GridSpec:
+    x0, y0, x1, y1 = w.bounds()
+    ox, oy = x0 - 0.5 - shift, y0 - 0.5 - shift
+    return GridSpec(0.15, math.ceil((x1 - ox + 0.5) / 0.15), math.ceil((y1 - oy + 0.5) / 0.15), ox, oy)
+
+
+def echo_masks(grid: GridSpec, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+    """Per flat cell, the sub-squares that the echoes at (xs, ys) fall in (as the mapper marks them)."""
+    masks = np.zeros(grid.width * grid.height, dtype=np.uint16)
+    for x, y in zip(xs, ys, strict=True):
+        r, c = grid.world_to_cell(float(x), float(y))
+        if grid.contains(r, c):
+            masks[r * grid.width + c] |= sub_bit(
+                float(x), float(y), grid.origin_x, grid.origin_y, grid.resolution
+            )
+    return masks
+
+
+def mapped(w: World, grid: GridSpec) -> tuple[np.ndarray, CellSurfaces]:
+    """The world's cells as a mapper blocks them, and the sub-squares echoes from its surfaces fill."""
+    occupied = w.rasterize(grid).occupied
+    classes = np.where(occupied, np.int8(CellClass.OBSTACLE), np.int8(CellClass.FREE)).astype(np.int8)
+    s = w.segments
+    xs, ys = [], []
+    for ax, ay, bx, by in zip(s.ax, s.ay, s.bx, s.by, strict=True):
+        t = np.linspace(0.0, 1.0, max(2, math.ceil(math.hypot(bx - ax, by - ay) / 0.01)))
+        xs.append(ax + t * (bx - ax))
+        ys.append(ay + t * (by - ay))
+    masks = echo_masks(grid, np.concatenate(xs), np.concatenate(ys))
+    return classes, sf.build(grid, masks, np.zeros(0, np.int64), panes=[], margin_m=MARGIN)
+
+
+def plan_costs(blocked: np.ndarray, grid: GridSpec, surfaces: CellSurfaces | None) -> np.ndarray:
+    if surfaces is None:
+        return inflation_costs(blocked, COST, ROBOT, grid.resolution)
+    origin = (grid.origin_x, grid.origin_y)
+    return surface_costs_padded(
+        blocked, surfaces, origin, config=COST, robot=ROBOT, resolution=grid.resolution
+    )[1:-1, 1:-1]
+
+
+def touches(w: World, start: tuple[float, float], waypoints: tuple[tuple[float, float], ...]) -> bool:
+    """Whether the robot, driven straight from waypoint to waypoint facing its way, touches anything."""
+    for (x0, y0), (x1, y1) in zip([start, *waypoints[:-1]], waypoints, strict=True):
+        heading = math.atan2(y1 - y0, x1 - x0)
+        n = max(2, math.ceil(math.hypot(x1 - x0, y1 - y0) / 0.02) + 1)
+        for x, y in zip(np.linspace(x0, x1, n), np.linspace(y0, y1, n), strict=True):
+            if w.footprint_collides(Pose2D(float(x), float(y), heading), ROBOT):
+                return True
+    return False
+
+
+def test_a_door_at_45_degrees_to_the_grid_passes_where_the_obstacles_positions_are_known() -> None:
+    w = door_world(45.0)
+    start, goal = (w.start.x, w.start.y), (w.goals["beyond"].x, w.goals["beyond"].y)
+    refused = 0
+    for shift in np.arange(0.0, 0.15, 0.025):
+        grid = grid_over(w, float(shift))
+        classes, surfaces = mapped(w, grid)
+        try:
+            plan(classes, start, goal, grid=grid, config=COST)
+        except Unreachable:
+            refused += 1  # the squares close the door at this offset
+        p = plan(classes, start, goal, grid=grid, config=COST, surfaces=surfaces)
+        assert p.length_m < 3.0, f"offset {shift:.3f}: round the wall instead of through the door"
+        assert not touches(w, start, p.waypoints), f"offset {shift:.3f}: the robot touches a jamb"
+        assert not p.blocked_by(classes), "a path through the door is its own obstacle"
+    assert refused > 0, "the squares alone should close a 45° door at some offsets (docs/planner.md)"
+
+
+@pytest.mark.parametrize("angle", [0.0, 30.0])
+def test_surfaces_never_let_the_robot_touch_a_wall_it_passes(angle: float) -> None:
+    w = door_world(angle)
+    grid = grid_over(w, 0.05)
+    classes, surfaces = mapped(w, grid)
+    goal = rotated(-2.0, 0.6, angle)  # through the door, then along the wall's far side
+    p = plan(classes, (w.start.x, w.start.y), (goal[0], goal[1]), grid=grid, config=COST, surfaces=surfaces)
+    assert not touches(w, (w.start.x, w.start.y), p.waypoints)
+
+
+def test_an_obstacle_is_the_sub_squares_its_echoes_fell_in() -> None:
+    grid = GridSpec(0.15, 20, 20, 0.0, 0.0)
+    wall = 10 * grid.width + 6  # x 0.90-1.05, y 1.50-1.65
+    masks = echo_masks(grid, np.linspace(0.91, 1.04, 20), np.full(20, 1.52))  # a wall along y = 1.52
+    s = sf.build(grid, masks, np.zeros(0, np.int64), panes=[], margin_m=0.0)
+    assert s.known[wall] and s.known.sum() == 1
+    squares = s.sub_squares(grid, wall)
+    assert len(squares) == sf.SUB  # one row of them, all along the cell
+    assert all(y0 == pytest.approx(1.50) and y1 == pytest.approx(1.5375) for _, y0, _, y1 in squares)
+    # The diagonal neighbour above is lethal on squares (its centre 0.212 m from the wall cell's, less
+    # half a diagonal), not where the echoes are: 0.202 m from their sub-squares. The one straight above
+    # is 0.1875 m from them: under the inscribed radius either way.
+    blocked = np.zeros(grid.shape, dtype=np.bool_)
+    blocked.reshape(-1)[wall] = True
+    costs = plan_costs(blocked, grid, s)
+    plain = plan_costs(blocked, grid, None)
+    assert plain[11, 7] == LETHAL and costs[11, 7] < LETHAL
+    assert plain[11, 6] == LETHAL and costs[11, 6] == LETHAL
+    assert (costs <= plain).all()  # never dearer than on squares
+
+
+def test_a_pane_cell_lies_on_its_pane_and_a_corner_of_two_panes_keeps_its_square() -> None:
+    grid = GridSpec(0.15, 20, 20, 0.0, 0.0)
+    panes = [((0.3, 1.0), (1.5, 1.0)), ((1.5, 1.0), (1.5, 2.5))]
+    on_pane = grid.width * 6 + 4  # row of y = 0.9-1.05, the first pane crosses it
+    corner = grid.width * 6 + 10  # both panes
+    masks = np.full(grid.width * grid.height, 1, np.uint16)  # echoes in every cell's first sub-square
+    s = sf.build(grid, masks, np.array([on_pane, corner]), panes=panes, margin_m=0.0)
+    assert s.known[on_pane] and not s.known[corner]  # a pane cell is its pane, never its echoes
+    assert s.y0[on_pane] == pytest.approx(1.0) and s.y1[on_pane] == pytest.approx(1.0)
+    assert s.mask[on_pane] == 0 and s.mask[corner] == 0
