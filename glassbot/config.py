@@ -349,7 +349,7 @@ class PlannerConfig(_Section, frozen=True):
     # as one square to it does; each such obstacle widened by surface_margin_m (the pose's and the
     # tracking's errors). The safety box reads the same. Off: every obstacle fills its square.
     surfaces: bool = True
-    surface_margin_m: NonNegative = 0.02
+    surface_margin_m: NonNegative = 0.035
 
 
 class FollowerConfig(_Section, frozen=True):

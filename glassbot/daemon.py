@@ -266,12 +266,14 @@ class Daemon:
         if hold is None and cmd.v > 0:
             ahead = self._obstacle_ahead(scan, pose, cmd.v)
             if ahead is not None:
-                # Turning in place moves no part of the footprint forward: keep the follower's turn.
-                self.follower.reset_motion()
+                # Turning in place moves no part of the footprint forward: face the waypoint (the box
+                # turns with the robot, off a jamb beside the way it is to take).
+                self.follower.stop_forward()
+                turn = self.follower.turn_in_place(pose, dt)
                 self._replan_now = True  # look for a way around from here
                 if ahead != self.hold:
                     _log.warning("obstacle ahead: not driving forward", reason=str(ahead))
-                await self._command(0.0, cmd.omega, hold=ahead)
+                await self._command(0.0, turn.omega, hold=ahead)
                 return
         if hold is not None:
             self.follower.reset_motion()

@@ -64,6 +64,21 @@ class Follower:
         self._v = 0.0
         self._omega = 0.0
 
+    def stop_forward(self) -> None:
+        """Forward motion was refused (an obstacle ahead) but the turn was not: the turn keeps its
+        pace. Reset with the rest, it would start from rest at every scan (0.06 rad/s at 25 Hz), and a
+        robot whose box clips a jamb would take seconds to face the doorway it is meant to pass."""
+        self._v = 0.0
+
+    def turn_in_place(self, pose: Pose2D, dt: float) -> Command:
+        """Turn towards the waypoint driven to, without moving forward."""
+        if self._index >= len(self._waypoints):
+            return self._limited(0.0, 0.0, dt)
+        tx, ty = self._waypoints[self._index]
+        error = wrap_angle(math.atan2(ty - pose.y, tx - pose.x) - pose.theta)
+        omega = max(-self.cfg.max_omega_rad_s, min(self.cfg.max_omega_rad_s, HEADING_GAIN * error))
+        return self._limited(0.0, omega, dt)
+
     def command(self, pose: Pose2D, dt: float) -> Command:
         cfg = self.cfg
         # Skip the waypoints already reached; the last one (the goal) has its own tolerance.

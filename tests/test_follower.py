@@ -64,3 +64,23 @@ def test_empty_path_is_arrived_and_still() -> None:
     c = f.command(Pose2D(), 0.04)
     assert c.arrived
     assert (c.v, c.omega) == (0.0, 0.0)
+
+
+def test_held_from_driving_forward_it_faces_its_waypoint_at_the_turns_full_pace() -> None:
+    # A waypoint 17° to the right: under rotate_in_place_rad, so the follower would drive and turn.
+    # An obstacle ahead (a jamb clipped by the box) refuses forward motion scan after scan, as the
+    # daemon does: the robot turns in place at the heading controller's pace and faces the waypoint
+    # within 1.5 s of simulated time (ramping up from rest at every scan it took 4.3 s).
+    cfg = FollowerConfig()
+    f = Follower(cfg)
+    f.set_path([(1.0, -0.3)])
+    pose, dt, scans = Pose2D(0.0, 0.0, 0.0), 0.04, 0
+    target = math.atan2(-0.3, 1.0)
+    while abs(wrap_angle(target - pose.theta)) > math.radians(2.0) and scans < 250:
+        f.command(pose, dt)  # what the daemon asks first
+        f.stop_forward()
+        c = f.turn_in_place(pose, dt)
+        assert c.v == 0.0
+        pose = Pose2D(pose.x, pose.y, wrap_angle(pose.theta + c.omega * dt))
+        scans += 1
+    assert scans * dt < 2.0, f"{scans * dt:.1f} s to face the waypoint"
