@@ -156,6 +156,11 @@ class GlassConfig(_Section, frozen=True):
     suspect_rssi_decades: NonNegative = 1.8
     # ... unless they were seen from closer than this.
     suspect_min_range_m: NonNegative = 1.5
+    # Cells whose echoes are this much brighter than the map's bright surfaces (normalised to 1 m) are
+    # specular: a pane near normal incidence (two decades above a white wall), or polished metal. Such
+    # a surface goes on unseen beyond where it echoes, so the planner keeps the whole cell, not only
+    # where the echoes fell (planner.surfaces).
+    specular_rssi_decades: NonNegative = 0.5
     # The Hough table: orientations over 180°; votes every few moving scans, from every n-th beam.
     orientations: Annotated[int, msgspec.Meta(ge=4, le=360)] = 60
     vote_every_scans: Annotated[int, msgspec.Meta(ge=1)] = 2

@@ -152,13 +152,18 @@ class MapPipeline:
 
     def surfaces(self, blocked: npt.NDArray[np.bool_], margin_m: float) -> CellSurfaces | None:
         """Where in their cells the obstacles of `blocked` (H, W) lie, for the planner and the safety
-        box (glassbot/planner/surfaces.py): the sub-squares their direct and close-range echoes fell
-        in, a found pane's piece. None with the paper's mapper (no echoes of its own): every obstacle
-        fills its square."""
+        box (glassbot/planner/surfaces.py): the sub-squares their direct echoes fell in, a found
+        pane's piece. None with the paper's mapper (no echoes of its own): every obstacle fills its
+        square."""
         m = self.mapper
         if not isinstance(m, GlassAwareMapper):
             return None
-        masks = (m.hit_mask | self.near.mask).reshape(-1)
+        # Only where the echoes came from a diffuse surface that the mapper saw itself: a specular one
+        # (glass near normal incidence) and one seen under D_min only (whose RSSI is not kept) may go on
+        # unseen beyond where they echoed, and keep their squares.
+        near = np.zeros(self.grid.width * self.grid.height, dtype=np.bool_)
+        near[self.near.blocked] = True
+        masks = np.where(near | m.specular().reshape(-1), 0, m.hit_mask.reshape(-1)).astype(np.uint16)
         panes = np.flatnonzero(blocked.reshape(-1) & m.pane_cells.reshape(-1))
         return build_surfaces(self.grid, masks, panes, panes=m.panes(), margin_m=margin_m)
 
@@ -173,7 +178,6 @@ class MapPipeline:
         """Copies of the classes and of every layer worth saving (the map files' content)."""
         layers = {name: np.array(layer, copy=True) for name, layer in self.mapper.layers().items()}
         layers["near_hits"] = self.near.hits.copy()
-        layers["near_mask"] = self.near.mask.copy()
         layers.update(self.localizer.layers())
         return self.classes.copy(), layers
 

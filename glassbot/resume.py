@@ -50,10 +50,7 @@ def resume(
     saved map's obstacle cells (flat indices), to be marked in the classes after every update."""
     missing = restore_mapper(mapper, saved.layers)
     if "near_hits" in saved.layers and saved.layers["near_hits"].shape == saved.grid.shape:
-        mask = saved.layers.get("near_mask")
-        near.restore(
-            saved.layers["near_hits"], mask if mask is not None and mask.shape == saved.grid.shape else None
-        )
+        near.restore(saved.layers["near_hits"])
     prior = np.flatnonzero(saved.classes.reshape(-1) == CellClass.OBSTACLE)
     mapper.classify(out=classes)
     mark(classes, prior)

@@ -23,6 +23,7 @@ from glassbot.mapper.transparent import TransparentMapper
 from glassbot.sim.laser import LMS100_ANGLE_INCREMENT, LMS100_ANGLE_MIN, LaserModel
 from glassbot.sim.world import World
 from glassbot.types import LaserScan, Pose2D
+from tests.mapper_scans import BEAMS, cast, room
 
 MOUNT = Mount()
 
@@ -193,3 +194,33 @@ def test_each_cell_keeps_where_in_it_its_direct_echoes_fell() -> None:
     assert (m.hits[row, cols] > 0).all() and (masks > 0).all()
     rows_of = [[(mask >> (4 * r)) & 0xF != 0 for r in range(4)] for mask in masks]
     assert all(r[1] for r in rows_of) and not any(r[3] for r in rows_of)
+
+
+def test_echoes_brighter_than_every_diffuse_surface_are_specular_and_without_rssi_all_are() -> None:
+    # A room whose walls echo at one RSSI (normalised to 1 m), and a stretch of its east wall a decade
+    # brighter (polished metal, or glass near normal incidence): that stretch may go on unseen beyond
+    # where it echoed, and the planner keeps its cells whole (MapPipeline.surfaces). A device without
+    # RSSI leaves nothing to tell by: every cell is kept whole.
+    spec = GridSpec.around(2.0, 1.75, 6.0, 6.0, 0.15)
+    counts = MapperConfig().glass.rssi_counts_per_decade
+    rng = np.random.default_rng(0)
+    lit = GlassAwareMapper(spec, MapperConfig())
+    dark = GlassAwareMapper(spec, MapperConfig())
+    bright: list[tuple[int, int]] = []
+    for k in range(60):
+        pose = Pose2D(1.0 + 0.03 * k, 1.7, 0.0)
+        ranges = cast(pose, room(), rng)
+        angles = LMS100_ANGLE_MIN + LMS100_ANGLE_INCREMENT * np.arange(BEAMS)
+        ys = pose.y + ranges * np.sin(angles)
+        xs = pose.x + ranges * np.cos(angles)
+        metal = (xs > 3.9) & (ys > 1.2) & (ys < 2.2)
+        # The RSSI of a diffuse wall at each range, as the device reports it (falling 2 decades a decade).
+        rssi = 200.0 - 2.0 * counts * np.log10(np.maximum(ranges, 0.1)) + np.where(metal, counts, 0.0)
+        lit.update(LaserScan(ranges, LMS100_ANGLE_MIN, LMS100_ANGLE_INCREMENT, k / 25.0, rssi), pose, True)
+        dark.update(LaserScan(ranges, LMS100_ANGLE_MIN, LMS100_ANGLE_INCREMENT, k / 25.0), pose, True)
+        bright += [spec.world_to_cell(x, y) for x, y in zip(xs[metal], ys[metal], strict=True)]
+    specular = lit.specular()
+    assert bright and all(specular[cell] for cell in bright)
+    walls = np.argwhere((lit.hits > 0) & ~specular)
+    assert len(walls) > 3 * len(set(bright))  # the rest of the room's walls
+    assert dark.specular().all()

@@ -18,7 +18,9 @@ from glassbot.mapper import (
     save_layers,
     save_ros_map,
 )
+from glassbot.mapper.glass_aware import GlassAwareMapper
 from glassbot.mapper.mapfile import MapFileError, decode_pgm
+from glassbot.mapper.restore import restore_mapper
 from glassbot.types import Pose2D
 from tests.mapper_scans import cast, room, scan
 
@@ -133,3 +135,22 @@ def test_the_npz_keeps_every_counter_and_the_grid(tmp_path: Path) -> None:
     (tmp_path / "junk.npz").write_bytes(b"not a zip")
     with pytest.raises(MapFileError):
         load_layers(tmp_path / "junk.npz")
+
+
+def test_where_in_its_cells_the_glass_aware_map_saw_echoes_survives_a_save(tmp_path: Path) -> None:
+    spec = GridSpec(0.15, 34, 32, -0.6, -0.6)
+    m = GlassAwareMapper(spec, MapperConfig())
+    rng = np.random.default_rng(2)
+    for k in range(10):
+        pose = Pose2D(0.5 + 0.05 * k, 1.7, 0.0)
+        m.update(scan(cast(pose, room(), rng)), pose, moved=True)
+    assert (m.hit_mask[m.hits > 0] != 0).all() and not m.hit_mask[m.hits == 0].any()
+    save_layers(tmp_path / "state.npz", spec, m.layers())
+    _, back = load_layers(tmp_path / "state.npz")
+    fresh = GlassAwareMapper(spec, MapperConfig())
+    assert "hit_mask" not in restore_mapper(fresh, back)
+    assert np.array_equal(fresh.hit_mask, m.hit_mask)
+    del back["hit_mask"]  # a save from before the layer: the squares, and no complaint
+    older = GlassAwareMapper(spec, MapperConfig())
+    restore_mapper(older, back)
+    assert not older.hit_mask.any()

@@ -643,6 +643,22 @@ class GlassAwareMapper:
         flat[obstacle] = CellClass.OBSTACLE
         return out
 
+    def specular(self) -> npt.NDArray[np.bool_]:
+        """Cells whose echoes are brighter than any diffuse surface of the map by
+        `specular_rssi_decades` (normalised to 1 m): glass near normal incidence, polished metal, a
+        surface that goes on unseen beyond where it echoes. Every cell when there is no RSSI to tell
+        by (a new array)."""
+        g = self.glass
+        self._suspected()  # refreshes the reference
+        if not g.rssi or self._reference is None:
+            return np.ones(self.spec.shape, dtype=np.bool_)
+        measured = self._rcount > 0
+        mean = np.divide(self._rsum, self._rcount, out=np.zeros_like(self._rsum), where=measured)
+        bright: npt.NDArray[np.bool_] = measured & (
+            mean > self._reference + g.specular_rssi_decades * g.rssi_counts_per_decade
+        )
+        return bright.reshape(self.spec.shape)
+
     def _suspected(self) -> npt.NDArray[np.bool_]:
         """Cells whose echoes' RSSI (normalised to 1 m) lies `suspect_rssi_decades` below the map's
         bright surfaces: a high percentile over cells with many direct echoes, refreshed now and then."""

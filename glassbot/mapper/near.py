@@ -24,7 +24,6 @@ import numpy.typing as npt
 
 from glassbot.mapper.geometry import IntArray, scan_cells
 from glassbot.mapper.grid import CellClass, GridSpec
-from glassbot.mapper.mirror import SUB
 from glassbot.types import LaserScan, Pose2D
 
 # Echoes closer than this to the sensor are the robot itself or dazzle, not an obstacle.
@@ -40,7 +39,6 @@ class NearRangeObstacles:
         self.min_hits = min_hits
         self._d_max = math.nextafter(max_range_m, 0.0)  # under, not at: Alg. 1 l.2's D_min is inclusive
         self._hits = np.zeros(spec.width * spec.height, dtype=np.int32)
-        self._mask = np.zeros(spec.width * spec.height, dtype=np.uint16)  # where in a cell they fell
         self._cells: IntArray = np.full(0, -1, dtype=np.int64)
         self._blocked: IntArray = np.zeros(0, dtype=np.int64)  # flat indices of the cells at min_hits
 
@@ -49,20 +47,13 @@ class NearRangeObstacles:
         return self._hits.reshape(self.spec.shape)
 
     @property
-    def mask(self) -> npt.NDArray[np.uint16]:
-        """Per cell, the sub-squares its close echoes fell in (`mirror.sub_bit`)."""
-        return self._mask.reshape(self.spec.shape)
-
-    @property
     def blocked(self) -> IntArray:
         """Flat indices of the obstacle cells, in the order they became obstacles."""
         return self._blocked.copy()
 
-    def restore(self, hits: npt.NDArray[np.int32], mask: npt.NDArray[np.uint16] | None = None) -> None:
-        """The echo counts of a saved map (`hits`, and where in their cells they fell), its obstacles
-        with them."""
+    def restore(self, hits: npt.NDArray[np.int32]) -> None:
+        """The echo counts of a saved map (`hits`), its obstacles with them."""
         self._hits[:] = np.asarray(hits).reshape(-1)
-        self._mask[:] = 0 if mask is None else np.asarray(mask).reshape(-1)
         self._blocked = np.flatnonzero(self._hits >= self.min_hits) if self.min_hits else self._blocked[:0]
 
     def update(self, scan: LaserScan, sensor_pose: Pose2D) -> int:
@@ -78,27 +69,10 @@ class NearRangeObstacles:
             return 0
         before = self._hits[cells].copy()
         np.add.at(self._hits, cells, 1)
-        np.bitwise_or.at(self._mask, cells, self._bits(ranges, scan, sensor_pose))
         crossed = np.unique(cells[(before < self.min_hits) & (self._hits[cells] >= self.min_hits)])
         if crossed.size:
             self._blocked = np.concatenate((self._blocked, crossed))
         return int(crossed.size)
-
-    def _bits(
-        self, ranges: npt.NDArray[np.float32], scan: LaserScan, sensor: Pose2D
-    ) -> npt.NDArray[np.uint16]:
-        """The sub-square bit of each echo `scan_cells` kept (the same beams, in its order)."""
-        r = np.nan_to_num(ranges.astype(np.float64))
-        a = sensor.theta + scan.angle_min + scan.angle_increment * np.arange(r.shape[0])
-        x = sensor.x + r * np.cos(a)
-        y = sensor.y + r * np.sin(a)
-        spec = self.spec
-        fx = (x - spec.origin_x) / spec.resolution
-        fy = (y - spec.origin_y) / spec.resolution
-        sx = np.clip(((fx - np.floor(fx)) * SUB).astype(np.int64), 0, SUB - 1)
-        sy = np.clip(((fy - np.floor(fy)) * SUB).astype(np.int64), 0, SUB - 1)
-        bits: npt.NDArray[np.uint16] = np.left_shift(1, sy * SUB + sx).astype(np.uint16)
-        return bits[self._cells >= 0]
 
     def mark(self, classes: npt.NDArray[np.int8]) -> None:
         """Make the close-range obstacle cells OBSTACLE in a [row, col] class map (in place)."""

@@ -5,10 +5,12 @@ the square's corner nearest each cell (costs.py, half a cell diagonal). Square t
 passes a 0.80 m door; at an angle to it, not at every offset (docs/planner.md, "Not at every angle to
 the grid"). The map knows more than the square:
 
-- **echoes**: the glass-aware mapper and the close-range layer mark, per cell, which of its
-  `SUB` × `SUB` sub-squares (3.75 cm at 15 cm cells) their direct echoes fell in
-  (`mirror.sub_bit`). The obstacle is those sub-squares: every echo that made the cell an obstacle
-  set one, so none of it lies elsewhere in the cell (noise widens a wall by a sub-square or so);
+- **echoes**: the glass-aware mapper marks, per cell, which of its `SUB` × `SUB` sub-squares
+  (3.75 cm at 15 cm cells) its direct echoes fell in (`mirror.sub_bit`). The obstacle is those
+  sub-squares: every echo that made the cell an obstacle set one, so none of it lies elsewhere in
+  the cell (noise widens a wall by a sub-square or so). The caller leaves out the cells whose
+  echoes may go on unseen beyond where they fell (specular ones, close-range ones:
+  `MapPipeline.surfaces`);
 - **panes**: a pane the glass-aware mapper found is its segment (`GlassAwareMapper.panes`), known to
   `PANE_RADIUS_M` across.
 
