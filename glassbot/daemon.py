@@ -323,9 +323,6 @@ class Daemon:
     def _plan(self, pose: Pose2D, goal: tuple[float, float]) -> planner.Plan:
         """A path on the current map; planner.PlanError when there is none. Changes nothing."""
         pc = self.cfg.planner
-        surfaces = None
-        if pc.surfaces and pc.mode == "cost":
-            surfaces = self.pipeline.surfaces(planner.blocked_cells(self.classes, pc), pc.surface_margin_m)
         return planner.plan(
             self.classes,
             (pose.x, pose.y),
@@ -333,17 +330,21 @@ class Daemon:
             grid=self.grid,
             config=pc,
             robot=self.cfg.robot,
-            surfaces=surfaces,
+            surfaces=self._surfaces(planner.blocked_cells(self.classes, pc)),
         )
 
-    def _surfaces_of(self, cells: npt.NDArray[np.int64]) -> CellSurfaces | None:
-        """Where in their cells the obstacles of `cells` (flat) lie, as the planner reads them."""
+    def _surfaces(self, blocked: npt.NDArray[np.bool_]) -> CellSurfaces | None:
+        """Where in their cells the obstacles of `blocked` lie (planner.surfaces, cost mode only)."""
         pc = self.cfg.planner
         if not (pc.surfaces and pc.mode == "cost"):
             return None
+        return self.pipeline.surfaces(blocked, pc.surface_margin_m)
+
+    def _surfaces_of(self, cells: npt.NDArray[np.int64]) -> CellSurfaces | None:
+        """`_surfaces` of some cells (flat indices), as the safety box asks for them."""
         blocked = np.zeros(self.grid.shape, dtype=np.bool_)
         blocked.reshape(-1)[cells] = True
-        return self.pipeline.surfaces(blocked, pc.surface_margin_m)
+        return self._surfaces(blocked)
 
     def _follow(self, new: planner.Plan) -> None:
         """Drive the current mission along `new`."""

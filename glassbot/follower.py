@@ -74,10 +74,15 @@ class Follower:
         """Turn towards the waypoint driven to, without moving forward."""
         if self._index >= len(self._waypoints):
             return self._limited(0.0, 0.0, dt)
+        _, omega = self._heading(pose)
+        return self._limited(0.0, omega, dt)
+
+    def _heading(self, pose: Pose2D) -> tuple[float, float]:
+        """The heading error to the waypoint driven to (rad), and the turn rate that corrects it."""
         tx, ty = self._waypoints[self._index]
         error = wrap_angle(math.atan2(ty - pose.y, tx - pose.x) - pose.theta)
         omega = max(-self.cfg.max_omega_rad_s, min(self.cfg.max_omega_rad_s, HEADING_GAIN * error))
-        return self._limited(0.0, omega, dt)
+        return error, omega
 
     def command(self, pose: Pose2D, dt: float) -> Command:
         cfg = self.cfg
@@ -97,8 +102,7 @@ class Follower:
             return self._limited(0.0, 0.0, dt, arrived=True)
 
         tx, ty = self._waypoints[self._index]
-        error = wrap_angle(math.atan2(ty - pose.y, tx - pose.x) - pose.theta)
-        omega = max(-cfg.max_omega_rad_s, min(cfg.max_omega_rad_s, HEADING_GAIN * error))
+        error, omega = self._heading(pose)
         if abs(error) > cfg.rotate_in_place_rad:
             return self._limited(0.0, omega, dt)
         # Slow down approaching the waypoint (the robot must turn there) and the goal; never faster

@@ -57,10 +57,10 @@ class ObstacleAge:
         `revisable` one (a pane inferred from mirror images alone: later views may withdraw it, so a
         goal it blocks is waited for, never refused)."""
         b = np.ascontiguousarray(blocked, dtype=np.bool_)
-        if revisable is not None:
-            b = b & ~revisable
         if b.shape != self._since.shape:
             raise ValueError(f"blocked has shape {b.shape}, the grid is {self._since.shape}")
+        if revisable is not None:
+            b = b & ~revisable
         _age(b.reshape(-1), now, self._since.reshape(-1))
 
     def blocked_for(self, cell: Cell, now: float) -> float:

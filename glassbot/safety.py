@@ -124,8 +124,9 @@ def mapped_obstacle_ahead(
     surfaces: Callable[[npt.NDArray[np.int64]], CellSurfaces | None] | None = None,
 ) -> bool:
     """An OBSTACLE cell of the map inside the stopping box (glass the laser no longer sees). With
-    `surfaces` (the capsules of given flat cells: glassbot/planner/surfaces.py), a cell whose obstacle
-    is known to lie outside the box does not count: the planner passes a doorway as near its jambs."""
+    `surfaces` (where in given flat cells their obstacles lie: glassbot/planner/surfaces.py), a cell
+    whose obstacle is known to lie outside the box does not count: the planner passes a doorway as
+    near its jambs."""
     if v <= 0.0:
         return False
     depth, half = _stopping_box(cfg, robot, v, reach)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TypeVar
 
 import numpy as np
 import pytest
@@ -113,13 +114,21 @@ def test_bad_map_files_are_clear_errors(tmp_path: Path) -> None:
         load_ros_map(tmp_path / "b.yaml")
 
 
-def test_the_npz_keeps_every_counter_and_the_grid(tmp_path: Path) -> None:
-    spec = GridSpec(0.15, 34, 32, -0.6, -0.6)
-    m = TransparentMapper(spec, MapperConfig())
+M = TypeVar("M", TransparentMapper, GlassAwareMapper)
+
+
+def drive_through_room(m: M) -> M:
+    """Ten scans of the test room along y = 1.7 into `m`."""
     rng = np.random.default_rng(2)
     for k in range(10):
         pose = Pose2D(0.5 + 0.05 * k, 1.7, 0.0)
         m.update(scan(cast(pose, room(), rng)), pose, moved=True)
+    return m
+
+
+def test_the_npz_keeps_every_counter_and_the_grid(tmp_path: Path) -> None:
+    spec = GridSpec(0.15, 34, 32, -0.6, -0.6)
+    m = drive_through_room(TransparentMapper(spec, MapperConfig()))
     layers = m.layers()
     assert layers["sdc"].any() and layers["wdc"].any()
     save_layers(tmp_path / "state.npz", spec, layers)
@@ -139,11 +148,7 @@ def test_the_npz_keeps_every_counter_and_the_grid(tmp_path: Path) -> None:
 
 def test_where_in_its_cells_the_glass_aware_map_saw_echoes_survives_a_save(tmp_path: Path) -> None:
     spec = GridSpec(0.15, 34, 32, -0.6, -0.6)
-    m = GlassAwareMapper(spec, MapperConfig())
-    rng = np.random.default_rng(2)
-    for k in range(10):
-        pose = Pose2D(0.5 + 0.05 * k, 1.7, 0.0)
-        m.update(scan(cast(pose, room(), rng)), pose, moved=True)
+    m = drive_through_room(GlassAwareMapper(spec, MapperConfig()))
     assert (m.hit_mask[m.hits > 0] != 0).all() and not m.hit_mask[m.hits == 0].any()
     save_layers(tmp_path / "state.npz", spec, m.layers())
     _, back = load_layers(tmp_path / "state.npz")

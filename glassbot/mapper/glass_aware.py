@@ -649,15 +649,33 @@ class GlassAwareMapper:
         surface that goes on unseen beyond where it echoes. Every cell when there is no RSSI to tell
         by (a new array)."""
         g = self.glass
-        self._suspected()  # refreshes the reference
-        if not g.rssi or self._reference is None:
+        mean = self._mean_rssi()
+        reference = self._reference_rssi(mean)
+        if not g.rssi or reference is None:
             return np.ones(self.spec.shape, dtype=np.bool_)
-        measured = self._rcount > 0
-        mean = np.divide(self._rsum, self._rcount, out=np.zeros_like(self._rsum), where=measured)
-        bright: npt.NDArray[np.bool_] = measured & (
-            mean > self._reference + g.specular_rssi_decades * g.rssi_counts_per_decade
+        bright: npt.NDArray[np.bool_] = (self._rcount > 0) & (
+            mean > reference + g.specular_rssi_decades * g.rssi_counts_per_decade
         )
         return bright.reshape(self.spec.shape)
+
+    def _mean_rssi(self) -> npt.NDArray[np.float32]:
+        """Per cell, the mean RSSI (normalised to 1 m) of its direct echoes; 0 where it has none."""
+        measured = self._rcount > 0
+        mean: npt.NDArray[np.float32] = np.divide(
+            self._rsum, self._rcount, out=np.zeros_like(self._rsum), where=measured
+        )
+        return mean
+
+    def _reference_rssi(self, mean: npt.NDArray[np.float32]) -> float | None:
+        """The map's bright surfaces' RSSI: a high percentile of `mean` over cells with many direct
+        echoes, refreshed every REFERENCE_EVERY scans (not classifications: a classify() more, by a
+        live view or a map save, must not change the map a replay rebuilds); None until enough cells."""
+        if self._reference is None or self._scan_index - self._reference_scan >= REFERENCE_EVERY:
+            self._reference_scan = self._scan_index
+            solid = self._rcount >= REFERENCE_MIN_ECHOES
+            if np.count_nonzero(solid) >= REFERENCE_MIN_CELLS:
+                self._reference = float(np.percentile(mean[solid], REFERENCE_PERCENTILE))
+        return self._reference
 
     def _suspected(self) -> npt.NDArray[np.bool_]:
         """Cells whose echoes' RSSI (normalised to 1 m) lies `suspect_rssi_decades` below the map's
@@ -666,15 +684,11 @@ class GlassAwareMapper:
         if not g.rssi or g.suspect_rssi_decades <= 0.0:
             return np.zeros_like(self._pane_cells)
         measured = self._rcount >= SUSPECT_MIN_ECHOES
-        mean = np.divide(self._rsum, self._rcount, out=np.zeros_like(self._rsum), where=measured)
-        if self._reference is None or self._scan_index - self._reference_scan >= REFERENCE_EVERY:
-            self._reference_scan = self._scan_index
-            solid = self._rcount >= REFERENCE_MIN_ECHOES
-            if np.count_nonzero(solid) >= REFERENCE_MIN_CELLS:
-                self._reference = float(np.percentile(mean[solid], REFERENCE_PERCENTILE))
-        if self._reference is None:
+        mean = self._mean_rssi()
+        reference = self._reference_rssi(mean)
+        if reference is None:
             return np.zeros_like(self._pane_cells)
-        weak = mean < self._reference - g.suspect_rssi_decades * g.rssi_counts_per_decade
+        weak = mean < reference - g.suspect_rssi_decades * g.rssi_counts_per_decade
         # A weak echo seen from nearby is a surface: a dusty pane's own faint echo is seen from where
         # the robot passes it, a ghost always from at least the way to the glass and back.
         return measured & weak & (self._nearest > g.suspect_min_range_m)
