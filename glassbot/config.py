@@ -349,6 +349,11 @@ class PlannerConfig(_Section, frozen=True):
     # A start inside the inflation (robot against a wall) is led out to the nearest free cell no
     # farther than this; beyond it the start counts as boxed in (docs/planner.md).
     start_escape_m: NonNegative = 0.5
+    # A mission waiting for a goal it cannot plan to yet (fresh obstacles, a pane inferred from mirror
+    # images) drives meanwhile to the reachable point nearest the goal, when that is at least this
+    # much nearer than where the robot stands: new views there are what may withdraw the obstacle.
+    # 0 would chase every cell; a large value turns the approach off (the robot waits where it is).
+    approach_gain_m: NonNegative = 0.5
     # Cost mode: measure from where in its cell each obstacle lies (a wall's echoes, a pane's segment:
     # glassbot/planner/surfaces.py), not from its square, so that a door at an angle to the grid passes
     # as one square to it does; each such obstacle widened by surface_margin_m (the pose's and the

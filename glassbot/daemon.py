@@ -103,6 +103,8 @@ class Daemon:
         self.plan: planner.Plan | None = None
         self.obstacle_age = ObstacleAge(self.grid.shape)  # how long each cell has been blocked
         self._retry = PlanRetry(dc.plan_retry_s)  # the mission's wait for a plan
+        # While it waits, the point nearest the goal the robot drives to (planner.approach_point).
+        self._approach: tuple[float, float] | None = None
         self._path_xy: tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]] = (np.zeros(0), np.zeros(0))
         self.hold: safety.Hold | None = safety.Hold.NO_SCAN
         state = state_dir or (Path(dc.state_dir) if dc.state_dir else None)
@@ -259,8 +261,15 @@ class Daemon:
                 await self._end(MissionState.FAILED, reason, f"the base reports a {reason}")
                 return
         cmd = self.follower.command(pose, dt)
-        mission.distance_left_m = self.follower.distance_left(pose)
+        if self._approach is None:
+            mission.distance_left_m = self.follower.distance_left(pose)
         if cmd.arrived:
+            if self._approach is not None:  # as near as the map lets it: wait there
+                _log.info("waiting at the approach point", at=[round(v, 2) for v in self._approach])
+                self.plan, self._approach = None, None
+                self.follower.reset_motion()
+                await self._hold(safety.Hold.NO_PLAN)
+                return
             await self._end(MissionState.SUCCEEDED)
             return
         if hold is None and cmd.v > 0:
@@ -293,8 +302,8 @@ class Daemon:
             return True
         if time.monotonic() - self._last_replan < REPLAN_MIN_INTERVAL_S:
             return False
-        if self.plan is None:
-            return True
+        if self.plan is None or self._approach is not None:
+            return True  # no plan, or one to wait on: try for the goal again
         if self._replan_now:
             return True
         progress, off_path = self._progress(pose)
@@ -316,7 +325,10 @@ class Daemon:
         try:
             new = self._plan(pose, mission.goal)
         except planner.PlanError as err:
-            return self._no_plan(mission, err)
+            outcome = self._no_plan(mission, err)
+            if outcome is Outcome.WAITING:
+                self._approach_goal(pose, mission.goal)
+            return outcome
         self._follow(new)
         return Outcome.PLANNED
 
@@ -332,6 +344,33 @@ class Daemon:
             robot=self.cfg.robot,
             surfaces=self._surfaces(planner.blocked_cells(self.classes, pc)),
         )
+
+    def _approach_goal(self, pose: Pose2D, goal: tuple[float, float]) -> None:
+        """While the mission waits for a plan, drive towards the reachable point nearest the goal
+        (planner.approach_gain_m nearer than the robot, to set out; on the way, any nearer): what
+        blocks the goal may be withdrawn by the views from there (a pane inferred from mirror images),
+        and the wait's clock runs on."""
+        pc = self.cfg.planner
+        surfaces = self._surfaces(planner.blocked_cells(self.classes, pc))
+        try:
+            point = planner.approach_point(
+                self.classes, (pose.x, pose.y), goal, grid=self.grid, config=pc, robot=self.cfg.robot,
+                surfaces=surfaces, min_gain_m=None if self._approach is None else 0.0,
+            )  # fmt: skip
+            new = None if point is None else self._plan(pose, point)
+        except planner.PlanError:
+            point = new = None
+        if point is None or new is None:
+            if self._approach is not None:
+                self.follower.reset_motion()
+            self._approach = None
+            return
+        if self._approach is None:
+            _log.info("approaching the goal while waiting", at=[round(v, 2) for v in point])
+        self._approach = point
+        self.plan = new
+        self._path_xy = self.grid.cell_centres(new.path[:, 0], new.path[:, 1])
+        self.follower.set_path(list(new.waypoints))
 
     def _surfaces(self, blocked: npt.NDArray[np.bool_]) -> CellSurfaces | None:
         """Where in their cells the obstacles of `blocked` lie (planner.surfaces, cost mode only)."""
@@ -352,6 +391,7 @@ class Daemon:
         assert mission is not None
         now = self._last_replan = time.monotonic()
         self._replan_now = False
+        self._approach = None
         waited = self._retry.planned(now)
         if self.plan is not None:
             mission.replans += 1
@@ -441,7 +481,7 @@ class Daemon:
         if mission is None or not mission.state.active:
             return
         mission.finish(state, None if reason is None else str(reason), detail)
-        self.plan = None
+        self.plan, self._approach = None, None
         with log.bind(mission=mission.id):  # an operator's abort is no fault: only failures are errors
             (_log.error if state == MissionState.FAILED else _log.info)("mission ended", **mission.summary())
         self.control.publish("status", self.status())
@@ -492,7 +532,7 @@ class Daemon:
         if self.mission is not None and self.mission.state.active:
             self.mission.finish(MissionState.ABORTED, "replaced", "a new mission was started")
         mission = self.mission = Mission(goal=goal)
-        self.plan = None
+        self.plan, self._approach = None, None
         self._retry = PlanRetry(self.cfg.daemon.plan_retry_s)
         if first is not None:
             self._follow(first)
@@ -548,6 +588,7 @@ class Daemon:
             "state": str(self.mission.state) if self.mission else str(MissionState.IDLE),
             "mission": self.mission.summary() if self.mission else None,
             "hold": None if self.hold is None else str(self.hold),
+            "approach": None if self._approach is None else [round(v, 3) for v in self._approach],
             "pose": None if pose is None else {"x": pose.x, "y": pose.y, "theta": pose.theta},
             "localization": self.localizer.status(),
             "command": {"v": self.last_command[0], "omega": self.last_command[1]},

@@ -42,6 +42,7 @@ pytestmark = pytest.mark.timeout(180)
 MISSION_TIMEOUT_S = 120.0
 GLASS_DOOR = Path(__file__).parent / "worlds" / "glass_door.yaml"
 ALCOVE = Path(__file__).parent / "worlds" / "alcove.yaml"
+CLOSET = Path(__file__).parent / "worlds" / "closet.yaml"
 
 
 @dataclass
@@ -125,23 +126,29 @@ async def test_mission_past_the_glass_reaches_the_goal_without_collision(tmp_pat
     assert layers["sdc"].max() > 0
 
 
-async def test_a_goal_that_stays_unreachable_fails_after_plan_retry_s_with_the_reason(
+async def test_a_goal_that_stays_unreachable_is_approached_then_fails_after_plan_retry_s_with_the_reason(
     tmp_path: Path, caplog: pytest.LogCaptureFixture
 ) -> None:
-    async with rig(tmp_path, plan_retry_s=3.0) as r:
-        start = r.sim.world.start
-        outside = r.sim.world_to_odometry(start.x, start.y - 2.0)  # 1.4 m beyond the south wall
+    async with rig(tmp_path, world=CLOSET, plan_retry_s=15.0) as r:
+        inside = r.goal()  # in a closet without a door
         seen: list[dict[str, Any]] = []
-        status = await run_mission(r.daemon, outside, MISSION_TIMEOUT_S + 30, seen.append)
+        status = await run_mission(r.daemon, inside, MISSION_TIMEOUT_S + 30, seen.append)
         mission = status["mission"]
         assert mission["state"] == "failed"
         assert mission["reason"] == "unreachable", mission
-        assert "cannot be reached" in mission["detail"] and "no plan for 3 s" in mission["detail"]
-        # Meanwhile the mission was waiting for a plan, the robot held still, and the log said so.
-        waiting = [s for s in seen if s["hold"] == "no_plan"]
-        assert waiting, "the mission never waited for a plan"
-        assert all(s["state"] == "planning" and s["command"]["v"] == 0.0 for s in waiting)
+        assert "cannot be reached" in mission["detail"] and "no plan for 15 s" in mission["detail"]
+        # Meanwhile the mission waited for a plan, and drove to the point nearest the goal the map let
+        # it reach, in front of the closet's west wall (x = 3.5), clear of it (0.43 m, the
+        # circumscribed radius + margin, from where in its cell the wall may be); there it stood
+        # still, and the log said so.
+        waiting = [s for s in seen if s["state"] == "planning"]
+        assert any(s["approach"] is not None for s in waiting), "the mission never approached the goal"
+        assert all(s["command"]["v"] == 0.0 for s in waiting if s["approach"] is None)
         assert "no plan: holding the robot, waiting for the map to change" in caplog.text
+        assert "waiting at the approach point" in caplog.text
+        true, goal = r.sim.robot.true_pose, r.sim.world.goals["destination"]
+        assert 3.5 - 0.9 < true.x < 3.5 - 0.31 and abs(true.y - goal.y) < 0.3
+        assert true.distance_to(r.sim.world.start) > 1.0
         assert r.sim.collisions == 0
         assert r.sim.robot.cmd_v == 0.0
 

@@ -23,6 +23,7 @@ from glassbot.planner import (
     Plan,
     StartBlocked,
     Unreachable,
+    approach_point,
     inflation_costs,
     least_costs,
     lethal_radius_m,
@@ -304,3 +305,39 @@ def test_blocked_by_sees_obstacles_where_the_robot_would_touch_them_only() -> No
     near = classes.copy()
     near[r + 2, c] = OBST  # 0.30 m: dear, not lethal; replanning is for blocked paths only
     assert not p.blocked_by(near)
+
+
+def _sealed_goal() -> tuple[np.ndarray, GridSpec, tuple[float, float], tuple[float, float]]:
+    """The door room with its door shut: the start south of the wall, the goal 1.5 m north of it."""
+    classes, grid = room()
+    mark_box(classes, 0.0, 6.0, *WALL_Y)
+    return classes, grid, (3.0, 1.0), (3.0, 4.6)
+
+
+@pytest.mark.parametrize("mode", ["cost", "paper"])
+def test_a_goal_cut_off_is_approached_to_the_nearest_point_clear_of_the_wall(mode: str) -> None:
+    classes, grid, start, goal = _sealed_goal()
+    cfg = PlannerConfig(mode=mode)  # type: ignore[arg-type]
+    with pytest.raises(Unreachable):
+        plan(classes, start, goal, grid=grid, config=cfg)
+    point = approach_point(classes, start, goal, grid=grid, config=cfg)
+    assert point is not None
+    x, y = point
+    # Straight towards the goal, as near the wall as keeps the robot's whole turning circle off it.
+    assert x == pytest.approx(goal[0], abs=RES)
+    clearance = WALL_Y[0] - y
+    assert P3DX.circumscribed_radius_m <= clearance <= P3DX.circumscribed_radius_m + COST.margin_m + 2 * RES
+    # ... and the robot can be sent there.
+    p = plan(classes, start, point, grid=grid, config=cfg)
+    assert p.waypoints[-1] == point
+
+
+def test_no_approach_when_the_robot_already_stands_as_near_as_it_may() -> None:
+    classes, grid, _, goal = _sealed_goal()
+    near = approach_point(classes, (3.0, 1.0), goal, grid=grid)
+    assert near is not None
+    assert approach_point(classes, near, goal, grid=grid) is None
+    # Less than planner.approach_gain_m to gain is no approach either.
+    just_short = (near[0], near[1] - 0.3)
+    assert approach_point(classes, just_short, goal, grid=grid) is None
+    assert approach_point(classes, just_short, goal, grid=grid, config=PlannerConfig(approach_gain_m=0.2))

@@ -10,7 +10,7 @@ from glassbot.planner.descend import descend
 from glassbot.planner.dijkstra import least_costs
 from glassbot.planner.errors import GoalBlocked, OutsideGrid, PlanError, StartBlocked, Unreachable
 from glassbot.planner.inflate import disk_offsets, inflate, inflation_radius_cells, inflation_radius_m
-from glassbot.planner.plan import Plan, Point, plan
+from glassbot.planner.plan import Plan, Point, approach_point, plan
 from glassbot.planner.policy import blocked_cells, blocking_table
 from glassbot.planner.prune import line_clear, prune
 from glassbot.planner.wavefront import wavefront
@@ -25,6 +25,7 @@ __all__ = [
     "Point",
     "StartBlocked",
     "Unreachable",
+    "approach_point",
     "blocked_cells",
     "blocking_table",
     "descend",

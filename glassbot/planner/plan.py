@@ -165,6 +165,30 @@ def _cost_mode(
     return _Mode(surface, cost_mode.LETHAL, radius / resolution, region, text)
 
 
+def _mode(
+    raw: BoolGrid, cfg: PlannerConfig, robot: RobotConfig, grid: GridSpec, surfaces: CellSurfaces | None
+) -> _Mode:
+    return (_cost_mode if cfg.mode == "cost" else _paper_mode)(raw, cfg, robot, grid, surfaces)
+
+
+def _settings(
+    classes: npt.NDArray[np.int8],
+    grid: GridSpec | None,
+    config: PlannerConfig | None,
+    robot: RobotConfig | None,
+) -> tuple[PlannerConfig, RobotConfig, npt.NDArray[np.int8], GridSpec]:
+    """`plan`'s defaults filled in and its arguments checked."""
+    cfg = config if config is not None else PlannerConfig()
+    bot = robot if robot is not None else RobotConfig()
+    cls = np.asarray(classes)
+    if cls.ndim != 2:
+        raise ValueError(f"classes must be a 2-D array, got shape {cls.shape}")
+    g = grid if grid is not None else GridSpec(MapperConfig().resolution_m, cls.shape[1], cls.shape[0])
+    if cls.shape != g.shape:
+        raise ValueError(f"classes has shape {cls.shape}, the grid is {g.shape} (rows, cols)")
+    return cfg, bot, cls, g
+
+
 def _cell_of(grid: GridSpec, xy: Point, what: str) -> Cell:
     x, y = float(xy[0]), float(xy[1])
     if not (math.isfinite(x) and math.isfinite(y)):
@@ -216,21 +240,14 @@ def plan(
     cell each obstacle lies (`glassbot.planner.surfaces`), not from its square. Raises a `PlanError`
     subclass when there is no plan (see the module docstring).
     """
-    cfg = config if config is not None else PlannerConfig()
-    bot = robot if robot is not None else RobotConfig()
-    cls = np.asarray(classes)
-    if cls.ndim != 2:
-        raise ValueError(f"classes must be a 2-D array, got shape {cls.shape}")
-    g = grid if grid is not None else GridSpec(MapperConfig().resolution_m, cls.shape[1], cls.shape[0])
-    if cls.shape != g.shape:
-        raise ValueError(f"classes has shape {cls.shape}, the grid is {g.shape} (rows, cols)")
+    cfg, bot, cls, g = _settings(classes, grid, config, robot)
     start_xy = (float(start[0]), float(start[1]))
     goal_xy = (float(goal[0]), float(goal[1]))
     s_cell = _cell_of(g, start_xy, "start")
     g_cell = _cell_of(g, goal_xy, "goal")
 
     raw = blocked_cells(cls, cfg)
-    mode = (_cost_mode if cfg.mode == "cost" else _paper_mode)(raw, cfg, bot, g, surfaces)
+    mode = _mode(raw, cfg, bot, g, surfaces)
     surface, level = mode.surface, mode.block_level
     disk = disk_offsets(mode.radius_cells)
 
@@ -347,4 +364,50 @@ def plan(
     )
 
 
-__all__ = ["Plan", "Point", "plan"]
+def approach_point(
+    classes: npt.NDArray[np.int8],
+    start: Point,
+    goal: Point,
+    *,
+    grid: GridSpec | None = None,
+    config: PlannerConfig | None = None,
+    robot: RobotConfig | None = None,
+    surfaces: CellSurfaces | None = None,
+    min_gain_m: float | None = None,
+) -> Point | None:
+    """Where a robot at `start` may wait for a goal it cannot reach yet: the centre of the cell
+    nearest `goal` that a path from `start` reaches and that keeps clear of the obstacles (no dearer
+    than a cell the circumscribed radius + margin away from one; the paper mode: outside the
+    inflation). None when there is no such cell at least `min_gain_m` (default
+    ``planner.approach_gain_m``) nearer the goal than the start, or when the start itself is where the
+    robot's centre may not be. Other arguments as `plan`'s; raises `OutsideGrid` for a start or goal
+    off the map.
+    """
+    cfg, bot, cls, g = _settings(classes, grid, config, robot)
+    start_xy = (float(start[0]), float(start[1]))
+    goal_xy = (float(goal[0]), float(goal[1]))
+    sr, sc = _cell_of(g, start_xy, "start")
+    gr, gc = _cell_of(g, goal_xy, "goal")
+    mode = _mode(blocked_cells(cls, cfg), cfg, bot, g, surfaces)
+    surface, level = mode.surface, mode.block_level
+    if surface[sr + 1, sc + 1] >= level:
+        return None
+    if cfg.mode == "cost":
+        reached = interior(least_costs_padded(surface, (sr, sc))) >= 0
+        clear = cost_mode.cost_at(cfg, bot, bot.circumscribed_radius_m + cfg.margin_m)
+        reached &= interior(surface) <= clear
+    else:
+        reached = interior(wavefront_padded(surface.view(np.bool_), (sr, sc))) >= 0
+    rows, cols = np.nonzero(reached)
+    if rows.size == 0:
+        return None
+    d2 = (rows - gr) ** 2 + (cols - gc) ** 2
+    k = int(np.argmin(d2))
+    gain_cells = (cfg.approach_gain_m if min_gain_m is None else min_gain_m) / g.resolution
+    if math.sqrt((sr - gr) ** 2 + (sc - gc) ** 2) - math.sqrt(float(d2[k])) < gain_cells:
+        return None
+    x, y = g.cell_centres(rows[k : k + 1], cols[k : k + 1])
+    return float(x[0]), float(y[0])
+
+
+__all__ = ["Plan", "Point", "approach_point", "plan"]
