@@ -20,7 +20,7 @@ from glassbot.mapper.glass_aware import GlassAwareMapper, PaneLine
 from glassbot.mapper.grid import CellClass, GridSpec
 from glassbot.mapper.motion import MotionGate
 from glassbot.mapper.transparent import TransparentMapper
-from glassbot.sim.laser import LMS100_ANGLE_INCREMENT, LMS100_ANGLE_MIN, LaserModel, LaserParams
+from glassbot.sim.laser import LMS100_ANGLE_INCREMENT, LMS100_ANGLE_MIN, LaserModel
 from glassbot.sim.world import World
 from glassbot.types import LaserScan, Pose2D
 from tests.mapper_scans import BEAMS, cast, room
@@ -53,12 +53,11 @@ def drive(
     seed: int = 0,
     steps: int = 160,
     mapper: type = GlassAwareMapper,
-    laser_params: LaserParams | None = None,
 ) -> Any:
     """Map a straight drive from `start` to `end` (heading along it) at 25 Hz, 0.2 m/s."""
     spec = GridSpec.around(start[0], start[1], 12.0, 12.0, 0.15)
     m = mapper(spec, MapperConfig())
-    laser = LaserModel(np.random.default_rng(seed), laser_params)
+    laser = LaserModel(np.random.default_rng(seed))
     gate = MotionGate(0.01, 0.01, False)
     heading = math.atan2(end[1] - start[1], end[0] - start[0])
     for i in range(steps):
@@ -179,23 +178,6 @@ def test_a_pane_bounded_by_a_post_ends_where_the_post_begins() -> None:
     # line are a cell long, not aligned with the grid; the post's cell begins at x = 3.0.
     assert 2.85 < xs[1] <= 3.0
     assert xs[0] <= 1.05
-
-
-@pytest.mark.parametrize("seed", [0, 1])
-def test_a_dusty_panes_faint_echoes_seen_from_beside_it_make_it_an_obstacle(seed: int) -> None:
-    # A dusty pane scatters a little of every beam back (far below a wall: two decades and more) and a
-    # strongest-echo receiver reports it where nothing brighter lies behind. The paper's counters keep
-    # few of its cells (Algorithm 2 lowers them for the beams that cross their neighbours); a faint
-    # echo seen from beside it is the pane's own, as no ghost comes from that near.
-    w = world([pane((2.0, 2.0), (5.0, 2.0))])
-    dusty = LaserParams(echo="strongest", glass_backscatter=0.0005)
-    m = drive(w, (1.5, 1.7), (5.5, 1.7), seed=seed, laser_params=dusty)
-    spec = m.spec
-    cells = {spec.world_to_cell(x, 2.0) for x in np.arange(2.05, 5.0, 0.05)}
-    echoed = [c for c in cells if m.hits[c] >= 2]
-    assert len(echoed) >= 0.5 * len(cells)
-    obstacle = m.classify() == CellClass.OBSTACLE
-    assert all(obstacle[c] for c in echoed)
 
 
 def test_each_cell_keeps_where_in_it_its_direct_echoes_fell() -> None:

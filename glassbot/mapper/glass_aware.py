@@ -631,19 +631,11 @@ class GlassAwareMapper:
         # scan after scan outvote it: the cells of a pane that echoes are lowered by the beams that
         # cross its neighbouring cells.
         scans = self._scans
-        # A faint echo seen from nearby is a dusty pane's own (a ghost is never that near): a surface
-        # whatever the paper's counters say (Algorithm 2 lowers a pane's cells for the beams that
-        # cross their neighbours).
-        weak, near = self._weak()
-        agreed = (
-            (scans >= g.hit_obstacle_min)
-            & ((sdc > 0) | (scans >= g.hits_outvote_sdc) | (weak & near))
-            & mostly_direct
-        )
+        agreed = (scans >= g.hit_obstacle_min) & ((sdc > 0) | (scans >= g.hits_outvote_sdc)) & mostly_direct
         obstacle = agreed | ((sdc >= cfg.sdc_obstacle_min) & trusted)
         # Cue 3 before any pane is found: echoes far weaker than the map's surfaces at their range are
         # suspected ghosts (R² of clean glass is one to two decades), candidates, not obstacles.
-        obstacle &= ~(weak & ~near)
+        obstacle &= ~self._suspected()
         obstacle |= self._pane_cells
         candidate = ((hits >= 1) & mostly_direct) | ((sdc >= cfg.sdc_candidate_min) & trusted)
         flat[:] = np.where(self.paper._seen, CellClass.FREE, CellClass.UNKNOWN)
@@ -685,20 +677,18 @@ class GlassAwareMapper:
                 self._reference = float(np.percentile(mean[solid], REFERENCE_PERCENTILE))
         return self._reference
 
-    def _weak(self) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.bool_]]:
+    def _suspected(self) -> npt.NDArray[np.bool_]:
         """Cells whose echoes' RSSI (normalised to 1 m) lies `suspect_rssi_decades` below the map's
-        bright surfaces (a high percentile over cells with many direct echoes, refreshed now and
-        then), and cells seen from closer than `suspect_min_range_m`. Weak echoes seen only from
-        farther are suspected ghosts; seen from nearby, they are a dusty pane's own faint echo: a
-        ghost comes at least the way to the glass and back."""
+        bright surfaces: a high percentile over cells with many direct echoes, refreshed now and then."""
         g = self.glass
-        near = self._nearest <= g.suspect_min_range_m
         if not g.rssi or g.suspect_rssi_decades <= 0.0:
-            return np.zeros_like(self._pane_cells), near
+            return np.zeros_like(self._pane_cells)
         measured = self._rcount >= SUSPECT_MIN_ECHOES
         mean = self._mean_rssi()
         reference = self._reference_rssi(mean)
         if reference is None:
-            return np.zeros_like(self._pane_cells), near
+            return np.zeros_like(self._pane_cells)
         weak = mean < reference - g.suspect_rssi_decades * g.rssi_counts_per_decade
-        return measured & weak, near
+        # A weak echo seen from nearby is a surface: a dusty pane's own faint echo is seen from where
+        # the robot passes it, a ghost always from at least the way to the glass and back.
+        return measured & weak & (self._nearest > g.suspect_min_range_m)
