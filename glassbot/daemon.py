@@ -322,42 +322,42 @@ class Daemon:
         mission = self.mission
         assert mission is not None
         mission.state = MissionState.PLANNING
+        surfaces = self._map_surfaces()  # one map, one build: the goal's plan and the approach's
         try:
-            new = self._plan(pose, mission.goal)
+            new = self._plan(pose, mission.goal, surfaces)
         except planner.PlanError as err:
             outcome = self._no_plan(mission, err)
             if outcome is Outcome.WAITING:
-                self._approach_goal(pose, mission.goal)
+                self._approach_goal(pose, mission.goal, surfaces)
             return outcome
         self._follow(new)
         return Outcome.PLANNED
 
-    def _plan(self, pose: Pose2D, goal: tuple[float, float]) -> planner.Plan:
-        """A path on the current map; planner.PlanError when there is none. Changes nothing."""
-        pc = self.cfg.planner
+    def _plan(self, pose: Pose2D, goal: tuple[float, float], surfaces: CellSurfaces | None) -> planner.Plan:
+        """A path on the current map (`surfaces`: `_map_surfaces()` of it); planner.PlanError when
+        there is none. Changes nothing."""
         return planner.plan(
             self.classes,
             (pose.x, pose.y),
             goal,
             grid=self.grid,
-            config=pc,
+            config=self.cfg.planner,
             robot=self.cfg.robot,
-            surfaces=self._surfaces(planner.blocked_cells(self.classes, pc)),
+            surfaces=surfaces,
         )
 
-    def _approach_goal(self, pose: Pose2D, goal: tuple[float, float]) -> None:
+    def _approach_goal(self, pose: Pose2D, goal: tuple[float, float], surfaces: CellSurfaces | None) -> None:
         """While the mission waits for a plan, drive towards the reachable point nearest the goal
         (planner.approach_gain_m nearer than the robot, to set out; on the way, any nearer): what
         blocks the goal may be withdrawn by the views from there (a pane inferred from mirror images),
         and the wait's clock runs on."""
         pc = self.cfg.planner
-        surfaces = self._surfaces(planner.blocked_cells(self.classes, pc))
         try:
             point = planner.approach_point(
                 self.classes, (pose.x, pose.y), goal, grid=self.grid, config=pc, robot=self.cfg.robot,
                 surfaces=surfaces, min_gain_m=None if self._approach is None else 0.0,
             )  # fmt: skip
-            new = None if point is None else self._plan(pose, point)
+            new = None if point is None else self._plan(pose, point, surfaces)
         except planner.PlanError:
             point = new = None
         if point is None or new is None:
@@ -371,6 +371,10 @@ class Daemon:
         self.plan = new
         self._path_xy = self.grid.cell_centres(new.path[:, 0], new.path[:, 1])
         self.follower.set_path(list(new.waypoints))
+
+    def _map_surfaces(self) -> CellSurfaces | None:
+        """`_surfaces` of every cell the current map blocks, as a plan reads them."""
+        return self._surfaces(planner.blocked_cells(self.classes, self.cfg.planner))
 
     def _surfaces(self, blocked: npt.NDArray[np.bool_]) -> CellSurfaces | None:
         """Where in their cells the obstacles of `blocked` lie (planner.surfaces, cost mode only)."""
@@ -521,7 +525,7 @@ class Daemon:
         # Plan first when we know where we are: a goal inside a wall is refused in the reply, and a
         # refused goal leaves the running mission driving.
         try:
-            first = None if pose is None else self._plan(pose, goal)
+            first = None if pose is None else self._plan(pose, goal, self._map_surfaces())
         except planner.PlanError as err:
             if self._final(err, time.monotonic()):
                 _log.warning(
