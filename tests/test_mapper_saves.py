@@ -116,7 +116,9 @@ def test_a_save_killed_at_any_moment_leaves_one_consistent_map(
         pgm_stamp, npz_stamp = saved_stamps(target)
         assert pgm_stamp == npz_stamp, "the PGM and the .npz come from different saves"
         seen.add(pgm_stamp)
-    assert len(seen) > 1  # the savers did replace the map
+    # Every saver finished one save before it was killed, so every round left a saver's map, never the
+    # first (whether a second save got done before the kill is the machine's timing, not the code's).
+    assert 0 not in seen
     # The next save removes what the killed ones left; nothing piles up.
     save(target, 1)
     assert saved_stamps(target) == (1, 1)
