@@ -24,30 +24,17 @@ def _debug_loop() -> asyncio.AbstractEventLoop:
     return loop
 
 
-def _compile() -> None:
+@pytest.fixture(scope="session", autouse=True)
+def _compiled_kernels() -> None:
+    """Compile (or load from numba's cache) every kernel once, before any test's loop runs: a compile
+    holds the GIL for up to a second, which stalls the loop of every thread, so on a fresh clone
+    (an empty cache) the first test to reach a kernel would fail as a blocked loop."""
     from glassbot.config import Config
     from glassbot.daemon import warm_up
     from glassbot.sim.runner import compile_kernels
 
     warm_up(Config())
     compile_kernels()
-
-
-def pytest_configure(config: pytest.Config) -> None:
-    """Under pytest-xdist the controller compiles every kernel into numba's disk cache before the
-    workers start, and they load it. Left to the workers, both compiled at once for 40 s on a fresh
-    clone while the first demo started beside them: on the loaded 2-core machine the demo's base link
-    saw a read that the pty had reported ready return nothing, and reconnected."""
-    if not hasattr(config, "workerinput") and config.getoption("numprocesses", None):
-        _compile()
-
-
-@pytest.fixture(scope="session", autouse=True)
-def _compiled_kernels() -> None:
-    """Compile (or load from numba's cache) every kernel once, before any test's loop runs: a compile
-    holds the GIL for up to a second, which stalls the loop of every thread, so on a fresh clone
-    (an empty cache) the first test to reach a kernel would fail as a blocked loop."""
-    _compile()
 
 
 @pytest.fixture(autouse=True)
