@@ -103,7 +103,6 @@ def test_a_save_killed_at_any_moment_leaves_one_consistent_map(
     target = tmp_path / "map"
     save(target, 0)
     rng = random.Random(savers)
-    seen: set[int] = set()
     for _ in range(rounds):
         procs = [spawn_saver(target, w + 1) for w in range(savers)]
         try:
@@ -115,10 +114,9 @@ def test_a_save_killed_at_any_moment_leaves_one_consistent_map(
                     p.wait(timeout=30)
         pgm_stamp, npz_stamp = saved_stamps(target)
         assert pgm_stamp == npz_stamp, "the PGM and the .npz come from different saves"
-        seen.add(pgm_stamp)
-    # Every saver finished one save before it was killed, so every round left a saver's map, never the
-    # first (whether a second save got done before the kill is the machine's timing, not the code's).
-    assert 0 not in seen
+        # Every saver finished one save before it was killed, so the round left a saver's map, never
+        # the first (whether a second save got done before the kill is the machine's timing).
+        assert pgm_stamp != 0, "the savers did not replace the map"
     # The next save removes what the killed ones left; nothing piles up.
     save(target, 1)
     assert saved_stamps(target) == (1, 1)
