@@ -69,6 +69,20 @@ async def test_unplug_is_device_lost_and_replug_recovers_the_open_robot(
         assert emu.firmware.sessions == 2
 
 
+async def test_a_second_client_on_the_port_is_refused_and_the_first_keeps_the_robot(
+    emu: P3dxEmulator, tmp_path: Path
+) -> None:
+    # Two readers of one serial port each get part of the other's bytes: broken packets, a lost link.
+    path = str(tmp_path / "robot")
+    async with asyncio.timeout(15.0), P3dx(path) as base:
+        await _drive(base, 2)
+        with pytest.raises(DeviceLost, match="another program holds the port"):
+            await P3dx(path).connect()
+        await _drive(base, 10)
+        assert base.connected and base.framer_stats["bad_checksum"] == base.framer_stats["bad_count"] == 0
+    assert emu.firmware.sessions == 1
+
+
 async def test_garbage_on_the_line_is_skipped(emu: P3dxEmulator, proxy: PtyFaultProxy) -> None:
     async with asyncio.timeout(15.0), P3dx(str(proxy.link_path)) as base:
         await _drive(base, 2)

@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import errno
 import math
 import time
 from collections.abc import AsyncIterator, Callable
@@ -416,12 +417,17 @@ class P3dx:
             if ep.kind == "tcp":
                 await loop.create_connection(lambda: link, ep.host, ep.port)
             else:
+                # exclusive: flock the port, so that a second glassbot on the same port is refused
+                # at open instead of both reading half of each other's packets.
                 await serial_asyncio_fast.create_serial_connection(
-                    loop, lambda: link, ep.device, baudrate=self.baud
+                    loop, lambda: link, ep.device, baudrate=self.baud, exclusive=True
                 )
         except OSError as err:  # serial.SerialException is an OSError too
             self._link = None
-            raise DeviceLost(f"P3-DX at {self.url}: cannot open: {err}") from err
+            hint = ""
+            if err.errno in (errno.EAGAIN, errno.EWOULDBLOCK):
+                hint = " (another program holds the port: is a second glassbot daemon running?)"
+            raise DeviceLost(f"P3-DX at {self.url}: cannot open: {err}{hint}") from err
         await asyncio.sleep(0)  # let connection_made run
 
     def _on_packets(self, packets: list[bytes], t: float, tail: int = 0) -> None:

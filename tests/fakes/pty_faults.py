@@ -1,10 +1,11 @@
 """Serial faults at the byte level, over real ptys, between a client and the P3-DX emulator.
 
 `PtyFaultProxy` serves its own pty behind a symlink (the "cable" the client opens) and forwards bytes
-to and from the emulator's pty. On command it unplugs (closes its pty master, as pulling a USB
-adapter does: the client's port dies while the robot keeps running, open), replugs (a new pty behind
-the same symlink), injects garbage, corrupts the checksums of the robot's packets, or stops passing
-the robot's packets on (SIPs that stop) while the client's commands still reach the robot.
+to and from the emulator's pty. On command it unplugs (closes its pty master and removes the path, as
+pulling a USB adapter does: the client's port dies while the robot keeps running, open), replugs (a
+new pty behind the same symlink), injects garbage, corrupts the checksums of the robot's packets, or
+stops passing the robot's packets on (SIPs that stop) while the client's commands still reach the
+robot.
 
 `abandon_open_session()` plays an earlier client that opened the robot and went away without CLOSE
 (optionally after switching it to another baud rate), leaving a half-open robot behind.
@@ -67,9 +68,14 @@ class PtyFaultProxy:
     # ------------------------------------------------------------------ faults
 
     def unplug(self) -> None:
-        """Pull the cable: close the client's pty master (its reads fail); the robot stays as it was."""
+        """Pull the cable: close the client's pty master (its reads fail) and remove the path, as a
+        pulled USB adapter's device node goes; the robot stays as it was."""
         if not self.plugged:
             return
+        # A link left to the freed pty would lead to the next pty the kernel hands out (the lowest
+        # free number): another process's emulator, which a client retrying the path would then share.
+        with contextlib.suppress(OSError):
+            self.link_path.unlink()
         asyncio.get_running_loop().remove_reader(self._master)
         for fd in (self._master, self._slave):
             with contextlib.suppress(OSError):
