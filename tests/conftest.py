@@ -44,6 +44,29 @@ def _logs_on_stderr() -> None:
     log.setup("info", json=False, stream=sys.stderr)
 
 
+# Modules whose tests drive a simulated robot in real time: they wait on simulated seconds more than
+# they use the CPU. Under pytest-xdist (`make test` runs two workers) each group runs on one worker,
+# one test after another, so that no more than two missions ever run at once on a 2-core machine;
+# the other tests fill the gaps.
+REALTIME_GROUPS = {
+    "test_daemon_e2e": "missions",
+    "test_daemon_outages_e2e": "devices",
+    "test_replay": "devices",
+    "test_demo_cli": "devices",
+    "test_control_daemon": "devices",
+    "test_mission_cli": "devices",
+    "test_base_cli": "devices",
+    "test_sim_cli": "devices",
+}
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    for item in items:
+        group = REALTIME_GROUPS.get(item.module.__name__.rsplit(".", 1)[-1] if item.module else "")
+        if group is not None:
+            item.add_marker(pytest.mark.xdist_group(group))
+
+
 def pytest_asyncio_loop_factories(config: pytest.Config, item: pytest.Item) -> dict[str, object]:
     """Every asyncio test runs on a loop in debug mode."""
     return {"debug": _debug_loop}
