@@ -36,6 +36,7 @@ replay = pytest.importorskip("glassbot.replay")
 pytestmark = pytest.mark.timeout(300)
 
 DEMO_TIMEOUT_S = 240.0
+MISSION_TIMEOUT_S = 120.0
 # A mission along 10 m of glass that the robot completes: a long, full recording (env1's goal behind
 # its pane may be refused early, which leaves little to score).
 WORLD = "glass_corridor"
@@ -103,6 +104,8 @@ def demo(tmp_path_factory: pytest.TempPathFactory) -> Iterator[DemoRun]:
     port = free_port()
     rec, out, err = tmp / "run.mcap", tmp / "out", tmp / "stderr.log"
     args = ["--world", WORLD, "--foxglove", str(port), "--record", str(rec), "--out", str(out), "--json"]
+    # A mission that fails ends well within the wait for the demo (the default timeout is 300 s).
+    args += ["--timeout", str(MISSION_TIMEOUT_S)]
     args += ["--log-level", "info"]
     with err.open("w") as stderr:
         proc = subprocess.Popen(
