@@ -25,10 +25,12 @@ robot held still, is the daemon's job; a fresh `P3dx` recovers a robot that a cr
 open (SIPs during sync: CLOSE, drain, sync again), and a serial robot stuck at another baud rate
 (CLOSE at each rate).
 
-Connecting: SYNC0, SYNC1, SYNC2 with echo checks (the reply to SYNC2 names the robot; its subclass
-picks the odometry scale), OPEN, CONFIG (the CONFIGpac gives the SIP cycle, watchdog and limits), an
-optional HOSTBAUD switch on serial when the CONFIGpac allows it, STOP, ENABLE 1 and a check of FLAGS
-bit 0. `reset_odometry()` re-zeroes the pose on the host (see `arcos.OdometryIntegrator`).
+Connecting: the serial port is opened exclusively (flock: a second glassbot on it is refused with
+DeviceLost, not left to share the bytes); then SYNC0, SYNC1, SYNC2 with echo checks (the reply to
+SYNC2 names the robot; its subclass picks the odometry scale), OPEN, CONFIG (the CONFIGpac gives the
+SIP cycle, watchdog and limits), an optional HOSTBAUD switch on serial when the CONFIGpac allows it,
+STOP, ENABLE 1 and a check of FLAGS bit 0. `reset_odometry()` re-zeroes the pose on the host (see
+`arcos.OdometryIntegrator`).
 
 Odometry stamps: the robot samples its state when it starts sending a SIP, and on a serial line the
 last byte arrives a whole packet later (a 45-byte SIP takes 47 ms at 9600 baud: 2° of a turn at
