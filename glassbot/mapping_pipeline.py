@@ -159,8 +159,10 @@ class MapPipeline:
         if not isinstance(m, GlassAwareMapper):
             return None
         # Only where the echoes came from a diffuse surface that the mapper saw itself: a specular one
-        # (glass near normal incidence) and one seen under D_min only (whose RSSI is not kept) may go on
-        # unseen beyond where they echoed, and keep their squares.
+        # (glass near normal incidence) may go on unseen beyond where it echoed, and keeps its square.
+        # So does every cell seen under D_min, whatever else saw it: the close echoes' RSSI is not
+        # kept, and a pane seen near normal from afar can pass as diffuse (docs/glass.md, "The door
+        # refused": its sub-squares let a path cut a frameless corner).
         near = np.zeros(self.grid.width * self.grid.height, dtype=np.bool_)
         near[self.near.blocked] = True
         masks = np.where(near | m.specular().reshape(-1), 0, m.hit_mask.reshape(-1)).astype(np.uint16)
