@@ -40,7 +40,7 @@ from glassbot.mapping_pipeline import MapPipeline
 from glassbot.mapsnapshot import MapSnapshot
 from glassbot.mission import FailReason, Mission, MissionState
 from glassbot.planner.surfaces import CellSurfaces
-from glassbot.replanning import ObstacleAge, Outcome, PlanRetry, is_final
+from glassbot.replanning import ObstacleAge, Outcome, PlanRetry, RefusedWay, is_final
 from glassbot.sdnotify import Heartbeat, Notifier, keep_alive
 from glassbot.types import LaserScan, Odometry, Pose2D, wrap_angle
 
@@ -49,6 +49,11 @@ _log = log.get_logger(__name__)
 SIP_PERIOD_S = 0.1  # the P3-DX sends a SIP every 100 ms
 OFF_PATH_M = 0.5  # replan when the robot is this far from its grid path
 REPLAN_MIN_INTERVAL_S = 0.5  # a map that changes every scan must not starve the follower
+# The stopping box holding the robot this long, facing its waypoint (within FACING_RAD), refuses
+# the way (glassbot/replanning.py, RefusedWay): long after the turn in place that frees a box off a
+# jamb beside the way, and far short of a mission's timeout.
+REFUSE_WAY_AFTER_S = 3.0
+FACING_RAD = 0.1
 STATUS_INTERVAL_S = 0.25
 
 
@@ -103,6 +108,7 @@ class Daemon:
         self.plan: planner.Plan | None = None
         self.obstacle_age = ObstacleAge(self.grid.shape)  # how long each cell has been blocked
         self._retry = PlanRetry(dc.plan_retry_s)  # the mission's wait for a plan
+        self._refusal = RefusedWay(self.grid.width * self.grid.height, REFUSE_WAY_AFTER_S)
         # While it waits, the point nearest the goal the robot drives to (planner.approach_point).
         self._approach: tuple[float, float] | None = None
         self._path_xy: tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]] = (np.zeros(0), np.zeros(0))
@@ -282,8 +288,10 @@ class Daemon:
                 self._replan_now = True  # look for a way around from here
                 if ahead != self.hold:
                     _log.warning("obstacle ahead: not driving forward", reason=str(ahead))
+                self._refuse_if_held(now, pose, cmd.v)
                 await self._command(0.0, turn.omega, hold=ahead)
                 return
+        self._refusal.released()
         if hold is not None:
             self.follower.reset_motion()
             self._last_replan = -math.inf  # look for a way around on the next scan
@@ -307,7 +315,7 @@ class Daemon:
         if self._replan_now:
             return True
         progress, off_path = self._progress(pose)
-        return off_path > OFF_PATH_M or self.plan.blocked_by(self.classes, begin=progress)
+        return off_path > OFF_PATH_M or self.plan.blocked_by(self._planning_classes(), begin=progress)
 
     def _progress(self, pose: Pose2D) -> tuple[int, float]:
         """The index of the path cell nearest the robot, and how far the robot is from it (m)."""
@@ -333,11 +341,21 @@ class Daemon:
         self._follow(new)
         return Outcome.PLANNED
 
+    def _planning_classes(self) -> npt.NDArray[np.int8]:
+        """The map the planner reads: the current classes, with the way the stopping box refused in
+        this mission blocked (RefusedWay)."""
+        refused = self._refusal.cells
+        if not refused.any():
+            return self.classes
+        classes = self.classes.copy()
+        classes.reshape(-1)[refused] = mapper.CellClass.OBSTACLE
+        return classes
+
     def _plan(self, pose: Pose2D, goal: tuple[float, float], surfaces: CellSurfaces | None) -> planner.Plan:
         """A path on the current map (`surfaces`: `_map_surfaces()` of it); planner.PlanError when
         there is none. Changes nothing."""
         return planner.plan(
-            self.classes,
+            self._planning_classes(),
             (pose.x, pose.y),
             goal,
             grid=self.grid,
@@ -354,8 +372,8 @@ class Daemon:
         pc = self.cfg.planner
         try:
             point = planner.approach_point(
-                self.classes, (pose.x, pose.y), goal, grid=self.grid, config=pc, robot=self.cfg.robot,
-                surfaces=surfaces, min_gain_m=None if self._approach is None else 0.0,
+                self._planning_classes(), (pose.x, pose.y), goal, grid=self.grid, config=pc,
+                robot=self.cfg.robot, surfaces=surfaces, min_gain_m=None if self._approach is None else 0.0,
             )  # fmt: skip
             new = None if point is None else self._plan(pose, point, surfaces)
         except planner.PlanError:
@@ -374,14 +392,16 @@ class Daemon:
 
     def _map_surfaces(self) -> CellSurfaces | None:
         """`_surfaces` of every cell the current map blocks, as a plan reads them."""
-        return self._surfaces(planner.blocked_cells(self.classes, self.cfg.planner))
+        return self._surfaces(planner.blocked_cells(self._planning_classes(), self.cfg.planner))
 
     def _surfaces(self, blocked: npt.NDArray[np.bool_]) -> CellSurfaces | None:
         """Where in their cells the obstacles of `blocked` lie (planner.surfaces, cost mode only)."""
         pc = self.cfg.planner
         if not (pc.surfaces and pc.mode == "cost"):
             return None
-        return self.pipeline.surfaces(blocked, pc.surface_margin_m)
+        surfaces = self.pipeline.surfaces(blocked, pc.surface_margin_m)
+        refused = np.flatnonzero(self._refusal.cells)
+        return surfaces if surfaces is None or refused.size == 0 else surfaces.without_location(refused)
 
     def _surfaces_of(self, cells: npt.NDArray[np.int64]) -> CellSurfaces | None:
         """`_surfaces` of some cells (flat indices), as the safety box asks for them."""
@@ -451,6 +471,25 @@ class Daemon:
         ):
             return safety.Hold.MAPPED_OBSTACLE_AHEAD
         return None
+
+    def _refuse_if_held(self, now: float, pose: Pose2D, v: float) -> None:
+        """The box holds the robot: once it has faced its waypoint for REFUSE_WAY_AFTER_S, the obstacle
+        cells under the box are refused to the planner (RefusedWay)."""
+        if self.follower.heading_error(pose) > FACING_RAD:
+            self._refusal.released()  # still turning: the box moves with the robot
+            return
+        robot = self.cfg.robot
+        reach = self.follower.distance_to_target(pose)
+        rows, cols = safety.box_cells(
+            self.cfg.safety, self.grid, pose, v, robot=robot, reach=reach, beyond_m=robot.front_m
+        )
+        ahead = np.unique(rows.astype(np.int64) * self.grid.width + cols)
+        if self._refusal.held(now, ahead):
+            _log.warning(
+                "the stopping box keeps refusing the planned way: planning round it",
+                cells=int(ahead.size),
+                after_s=REFUSE_WAY_AFTER_S,
+            )
 
     async def _command(self, v: float, omega: float, hold: safety.Hold | None) -> None:
         self.hold = hold
@@ -523,11 +562,14 @@ class Daemon:
         goal = self._goal_of(params)
         pose = self.pose()
         # Plan first when we know where we are: a goal inside a wall is refused in the reply, and a
-        # refused goal leaves the running mission driving.
+        # refused goal leaves the running mission driving (with the ways its box refused).
+        running = self._refusal
+        self._refusal = RefusedWay(self.grid.width * self.grid.height, REFUSE_WAY_AFTER_S)
         try:
             first = None if pose is None else self._plan(pose, goal, self._map_surfaces())
         except planner.PlanError as err:
             if self._final(err, time.monotonic()):
+                self._refusal = running
                 _log.warning(
                     "mission refused", goal=list(goal), reason=str(_fail_reason(err)), detail=str(err)
                 )

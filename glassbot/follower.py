@@ -77,6 +77,12 @@ class Follower:
         _, omega = self._heading(pose)
         return self._limited(0.0, omega, dt)
 
+    def heading_error(self, pose: Pose2D) -> float:
+        """How far the robot is turned from the waypoint it drives to (rad, absolute; 0 without one)."""
+        if self._index >= len(self._waypoints):
+            return 0.0
+        return abs(self._heading(pose)[0])
+
     def _heading(self, pose: Pose2D) -> tuple[float, float]:
         """The heading error to the waypoint driven to (rad), and the turn rate that corrects it."""
         tx, ty = self._waypoints[self._index]

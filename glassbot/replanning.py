@@ -15,6 +15,14 @@ failed plan ends the mission at once only when waiting cannot help:
 
 `PlanRetry` is the clock of one mission's waiting (time is passed in: a test can play it with any
 numbers); `ObstacleAge` remembers since when each cell has been blocked.
+
+`RefusedWay` settles a disagreement between the planner and the stopping box. The planner keeps a
+path the inscribed radius clear of where obstacles lie; the box is the robot's footprint ahead, and
+a robot a centimetre off its path, or one whose footprint is wider than its inscribed circle, can
+stand facing its waypoint with an obstacle in the box for ever while every replan sends it the same
+way. After `after_s` of that, the cells under the box ahead of the robot are refused: blocked for
+the planner for the rest of the mission, which finds another way or none (then the mission waits
+and fails like any unreachable goal). The safety box still reads the map as it is.
 """
 
 from __future__ import annotations
@@ -107,3 +115,32 @@ class PlanRetry:
 
     def waited(self, now: float) -> float:
         return 0.0 if self.waiting_since is None else now - self.waiting_since
+
+
+class RefusedWay:
+    """The cells of a way that the stopping box refused, holding the robot facing it for `after_s`."""
+
+    def __init__(self, size: int, after_s: float) -> None:
+        self.cells = np.zeros(size, dtype=np.bool_)  # flat, refused for the rest of the mission
+        self.after_s = after_s
+        self.refusals = 0
+        self._since: float | None = None
+
+    def released(self) -> None:
+        """The robot drives, turns, or is held for another reason: the box's hold is over."""
+        self._since = None
+
+    def held(self, now: float, in_box: npt.NDArray[np.int64]) -> bool:
+        """The box holds the robot at `now`, lying over the cells `in_box` (flat indices); True when the
+        hold has lasted `after_s` and some of them are newly refused."""
+        if self._since is None:
+            self._since = now
+        if now - self._since < self.after_s:
+            return False
+        self._since = now  # a hold that goes on counts anew from here
+        new = in_box[~self.cells[in_box]]
+        if new.size == 0:
+            return False
+        self.cells[new] = True
+        self.refusals += 1
+        return True

@@ -129,23 +129,13 @@ def mapped_obstacle_ahead(
     near its jambs."""
     if v <= 0.0:
         return False
-    depth, half = _stopping_box(cfg, robot, v, reach)
-    step = grid.resolution / 2.0
-    c, s = math.cos(pose.theta), math.sin(pose.theta)
-    xs = np.arange(0.0, depth + 1e-9, step)
-    ys = np.arange(-half, half + 1e-9, step)
-    fx, fy = np.meshgrid(xs, ys)
-    wx = pose.x + c * fx - s * fy
-    wy = pose.y + s * fx + c * fy
-    rows, cols = grid.world_to_cells(wx.ravel(), wy.ravel())
-    ok = (rows >= 0) & (rows < grid.height) & (cols >= 0) & (cols < grid.width)
-    rows, cols = rows[ok], cols[ok]
-    hit = classes[rows, cols] == CellClass.OBSTACLE
-    if not hit.any():
+    cells = obstacle_cells_in_box(cfg, classes, grid, pose, v, robot=robot, reach=reach)
+    if cells.size == 0:
         return False
     if surfaces is None:
         return True
-    cells = np.unique(rows[hit].astype(np.int64) * grid.width + cols[hit])
+    depth, half = _stopping_box(cfg, robot, v, reach)
+    c, s = math.cos(pose.theta), math.sin(pose.theta)
     where = surfaces(cells)
     if where is None:
         return True
@@ -168,6 +158,45 @@ def mapped_obstacle_ahead(
         else:
             return True  # anywhere in its square
     return False
+
+
+def box_cells(
+    cfg: SafetyConfig,
+    grid: GridSpec,
+    pose: Pose2D,
+    v: float,
+    *,
+    robot: RobotConfig,
+    reach: float = math.inf,
+    beyond_m: float = 0.0,
+) -> tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]]:
+    """The cells (rows, cols, with repeats) that the stopping box at speed `v` lies over, from
+    `beyond_m` ahead of the robot's centre on."""
+    depth, half = _stopping_box(cfg, robot, v, reach)
+    step = grid.resolution / 2.0
+    c, s = math.cos(pose.theta), math.sin(pose.theta)
+    xs = np.arange(min(beyond_m, depth), depth + 1e-9, step)
+    fx, fy = np.meshgrid(xs, np.arange(-half, half + 1e-9, step))
+    rows, cols = grid.world_to_cells((pose.x + c * fx - s * fy).ravel(), (pose.y + s * fx + c * fy).ravel())
+    ok = (rows >= 0) & (rows < grid.height) & (cols >= 0) & (cols < grid.width)
+    return rows[ok], cols[ok]
+
+
+def obstacle_cells_in_box(
+    cfg: SafetyConfig,
+    classes: npt.NDArray[np.int8],
+    grid: GridSpec,
+    pose: Pose2D,
+    v: float,
+    *,
+    robot: RobotConfig,
+    reach: float = math.inf,
+) -> npt.NDArray[np.int64]:
+    """The OBSTACLE cells (flat indices, sorted) that the stopping box at speed `v` lies over, wherever
+    in them their obstacles are."""
+    rows, cols = box_cells(cfg, grid, pose, v, robot=robot, reach=reach)
+    hit = classes[rows, cols] == CellClass.OBSTACLE
+    return np.unique(rows[hit].astype(np.int64) * grid.width + cols[hit])
 
 
 def _segment_meets_box(

@@ -21,7 +21,7 @@ import msgspec
 import numpy as np
 import pytest
 
-from glassbot.config import Config
+from glassbot.config import Config, RobotConfig
 from glassbot.control_client import ControlClient, ControlError
 from glassbot.daemon import Daemon, warm_up
 from glassbot.demo import daemon_config, follow_mission, run_mission
@@ -43,6 +43,7 @@ MISSION_TIMEOUT_S = 120.0
 GLASS_DOOR = Path(__file__).parent / "worlds" / "glass_door.yaml"
 ALCOVE = Path(__file__).parent / "worlds" / "alcove.yaml"
 CLOSET = Path(__file__).parent / "worlds" / "closet.yaml"
+PASSAGE = Path(__file__).parent / "worlds" / "passage.yaml"
 
 
 @dataclass
@@ -83,10 +84,12 @@ async def rig(
     world: str | Path = "env1",
     mission_timeout_s: float = MISSION_TIMEOUT_S,
     plan_retry_s: float = 15.0,
+    robot: RobotConfig | None = None,
     **daemon: object,
 ) -> AsyncIterator[Rig]:
-    """Both emulators behind fault proxies and a daemon on them; `daemon` changes its daemon config."""
-    sim = Simulation(World.load(world), base_pty=tmp_path / "p3dx")
+    """Both emulators behind fault proxies and a daemon on them; `daemon` changes its daemon config,
+    `robot` the footprint (the simulated robot's and the daemon's)."""
+    sim = Simulation(World.load(world), base_pty=tmp_path / "p3dx", robot=robot)
     async with (
         SimulationThread(sim) as eps,
         TcpProxy(eps.lidar_host, eps.lidar_port) as proxy,
@@ -98,6 +101,7 @@ async def rig(
             cfg,
             safety=msgspec.structs.replace(cfg.safety, device_lost_timeout_s=device_lost_timeout_s),
             daemon=msgspec.structs.replace(cfg.daemon, plan_retry_s=plan_retry_s, **daemon),
+            robot=robot if robot is not None else cfg.robot,
         )
         daemon = Daemon(cfg, state_dir=tmp_path)
         r = Rig(sim, daemon, proxy, cable, tmp_path, cfg, asyncio.create_task(daemon.run()))
@@ -151,6 +155,22 @@ async def test_a_goal_that_stays_unreachable_is_approached_then_fails_after_plan
         assert true.distance_to(r.sim.world.start) > 1.0
         assert r.sim.collisions == 0
         assert r.sim.robot.cmd_v == 0.0
+
+
+async def test_a_way_the_stopping_box_keeps_refusing_ends_in_unreachable_not_a_standstill(
+    tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    # Planned through a passage that the stopping box, as wide as the robot, never lets it into.
+    # Before: it stood at the entrance, replanning the same way twice a second, until the timeout.
+    wide = RobotConfig(width_m=0.70, length_m=0.40, front_m=0.15)
+    async with rig(tmp_path, world=PASSAGE, robot=wide, plan_retry_s=10.0) as r:
+        status = await run_mission(r.daemon, r.goal(), MISSION_TIMEOUT_S + 30)
+        mission = status["mission"]
+        assert mission["state"] == "failed" and mission["reason"] == "unreachable", mission
+        assert mission["elapsed_s"] < 60.0  # the refusal (3 s), then plan_retry_s, not the timeout
+        assert "the stopping box keeps refusing the planned way" in caplog.text
+        assert r.sim.collisions == 0 and r.sim.robot.cmd_v == 0.0
+        assert r.sim.robot.true_pose.x < 2.5  # it never entered the passage
 
 
 def push(robot: SimRobot, dx: float) -> None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from glassbot.planner import GoalBlocked, OutsideGrid, StartBlocked, Unreachable
-from glassbot.replanning import ObstacleAge, Outcome, PlanRetry, is_final
+from glassbot.replanning import ObstacleAge, Outcome, PlanRetry, RefusedWay, is_final
 
 UNREACHABLE = Unreachable("no way round", start=(0.0, 0.0), goal=(3.0, 0.0))
 BOXED_IN = StartBlocked("boxed in", xy=(0.0, 0.0), cell=(5, 5))
@@ -84,3 +84,21 @@ def test_a_pane_inferred_from_mirror_images_alone_never_becomes_established() ->
     inferred[1, 2] = False  # an echo came from it after all
     age.update(blocked, 41.0, revisable=inferred)
     assert age.established(((1, 2),), 42.0, 1.0)
+
+
+def test_a_way_is_refused_only_after_the_box_held_the_robot_for_the_whole_time() -> None:
+    way = RefusedWay(10, after_s=3.0)
+    box = np.array([2, 3, 4], dtype=np.int64)
+    assert not way.held(100.0, box)
+    way.released()  # the robot turned or drove in between: the hold starts again
+    assert not way.held(101.0, box) and not way.held(103.9, box)
+    assert not way.cells.any()
+    assert way.held(104.0, box)
+    assert np.flatnonzero(way.cells).tolist() == [2, 3, 4] and way.refusals == 1
+    # Held over the same cells again: nothing new to refuse.
+    assert not way.held(104.1, box) and not way.held(107.2, box)
+    assert way.refusals == 1
+    # Each refusal takes a whole hold: the next one counts from 107.2 s on.
+    more = np.array([4, 5], dtype=np.int64)
+    assert not way.held(110.1, more) and way.held(110.3, more)
+    assert np.flatnonzero(way.cells).tolist() == [2, 3, 4, 5] and way.refusals == 2

@@ -63,6 +63,14 @@ class CellSurfaces:
         known: npt.NDArray[np.bool_] = ~np.isnan(self.x0) | (self.mask != 0)
         return known
 
+    def without_location(self, cells: npt.NDArray[np.int64]) -> CellSurfaces:
+        """A copy in which `cells` (flat indices) keep their whole squares: where in them their
+        obstacles lie is no longer known."""
+        x0, mask = self.x0.copy(), self.mask.copy()
+        x0[cells] = np.nan
+        mask[cells] = 0
+        return CellSurfaces(x0, self.y0, self.x1, self.y1, mask, self.margin)
+
     def sub_squares(self, spec: GridSpec, cell: int) -> list[tuple[float, float, float, float]]:
         """The cell's sub-squares that hold echoes: (x_min, y_min, x_max, y_max) in metres."""
         size = spec.resolution / SUB
