@@ -473,8 +473,8 @@ class Daemon:
         return None
 
     def _refuse_if_held(self, now: float, pose: Pose2D, v: float) -> None:
-        """The box holds the robot: once it has faced its waypoint for REFUSE_WAY_AFTER_S, the obstacle
-        cells under the box are refused to the planner (RefusedWay)."""
+        """The box holds the robot: once it has faced its waypoint for REFUSE_WAY_AFTER_S, the cells
+        under the box ahead of the robot's front are refused to the planner (RefusedWay)."""
         if self.follower.heading_error(pose) > FACING_RAD:
             self._refusal.released()  # still turning: the box moves with the robot
             return

@@ -22,7 +22,8 @@ a robot a centimetre off its path, or one whose footprint is wider than its insc
 stand facing its waypoint with an obstacle in the box for ever while every replan sends it the same
 way. After `after_s` of that, the cells under the box ahead of the robot are refused: blocked for
 the planner for the rest of the mission, which finds another way or none (then the mission waits
-and fails like any unreachable goal). The safety box still reads the map as it is.
+and fails like any unreachable goal). The safety box reads the map's classes as they are, and the
+refused cells as whole squares (`Daemon._surfaces`): it holds the robot wherever it did before.
 """
 
 from __future__ import annotations

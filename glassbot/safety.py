@@ -129,11 +129,13 @@ def mapped_obstacle_ahead(
     near its jambs."""
     if v <= 0.0:
         return False
-    cells = obstacle_cells_in_box(cfg, classes, grid, pose, v, robot=robot, reach=reach)
-    if cells.size == 0:
+    rows, cols = box_cells(cfg, grid, pose, v, robot=robot, reach=reach)
+    hit = classes[rows, cols] == CellClass.OBSTACLE
+    if not hit.any():
         return False
     if surfaces is None:
         return True
+    cells = np.unique(rows[hit].astype(np.int64) * grid.width + cols[hit])
     depth, half = _stopping_box(cfg, robot, v, reach)
     c, s = math.cos(pose.theta), math.sin(pose.theta)
     where = surfaces(cells)
@@ -180,23 +182,6 @@ def box_cells(
     rows, cols = grid.world_to_cells((pose.x + c * fx - s * fy).ravel(), (pose.y + s * fx + c * fy).ravel())
     ok = (rows >= 0) & (rows < grid.height) & (cols >= 0) & (cols < grid.width)
     return rows[ok], cols[ok]
-
-
-def obstacle_cells_in_box(
-    cfg: SafetyConfig,
-    classes: npt.NDArray[np.int8],
-    grid: GridSpec,
-    pose: Pose2D,
-    v: float,
-    *,
-    robot: RobotConfig,
-    reach: float = math.inf,
-) -> npt.NDArray[np.int64]:
-    """The OBSTACLE cells (flat indices, sorted) that the stopping box at speed `v` lies over, wherever
-    in them their obstacles are."""
-    rows, cols = box_cells(cfg, grid, pose, v, robot=robot, reach=reach)
-    hit = classes[rows, cols] == CellClass.OBSTACLE
-    return np.unique(rows[hit].astype(np.int64) * grid.width + cols[hit])
 
 
 def _segment_meets_box(
