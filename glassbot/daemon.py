@@ -40,7 +40,7 @@ from glassbot.mapping_pipeline import MapPipeline
 from glassbot.mapsnapshot import MapSnapshot
 from glassbot.mission import FailReason, Mission, MissionState
 from glassbot.planner.surfaces import CellSurfaces
-from glassbot.replanning import ObstacleAge, Outcome, PlanRetry, RefusedWay, is_final
+from glassbot.replanning import ObstacleAge, Outcome, PlanRetry, RefusedWay, goal_clearance, is_final
 from glassbot.sdnotify import Heartbeat, Notifier, keep_alive
 from glassbot.types import LaserScan, Odometry, Pose2D, wrap_angle
 
@@ -564,7 +564,9 @@ class Daemon:
         # Plan first when we know where we are: a goal inside a wall is refused in the reply, and a
         # refused goal leaves the running mission driving (with the ways its box refused).
         running = self._refusal
-        self._refusal = RefusedWay(self.grid.width * self.grid.height, REFUSE_WAY_AFTER_S)
+        lethal = planner.lethal_radius_m(self.cfg.planner, self.cfg.robot, self.grid.resolution)
+        spare = goal_clearance(self.grid, goal, lethal)
+        self._refusal = RefusedWay(self.grid.width * self.grid.height, REFUSE_WAY_AFTER_S, spare=spare)
         try:
             first = None if pose is None else self._plan(pose, goal, self._map_surfaces())
         except planner.PlanError as err:

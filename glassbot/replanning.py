@@ -22,8 +22,10 @@ a robot a centimetre off its path, or one whose footprint is wider than its insc
 stand facing its waypoint with an obstacle in the box for ever while every replan sends it the same
 way. After `after_s` of that, the cells under the box ahead of the robot are refused: blocked for
 the planner for the rest of the mission, which finds another way or none (then the mission waits
-and fails like any unreachable goal). The safety box reads the map's classes as they are, and the
-refused cells as whole squares (`Daemon._surfaces`): it holds the robot wherever it did before.
+and fails like any unreachable goal). The goal's clearance is refused last, when the box holds
+nothing else new: refused, it blocks the goal from every side. The safety box reads the map's
+classes as they are, and the refused cells as whole squares (`Daemon._surfaces`): it holds the
+robot wherever it did before.
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ import numpy as np
 import numpy.typing as npt
 
 from glassbot.jit import njit
-from glassbot.mapper.grid import Cell
+from glassbot.mapper.grid import Cell, GridSpec
 from glassbot.planner import GoalBlocked, OutsideGrid, PlanError
 
 
@@ -121,9 +123,13 @@ class PlanRetry:
 class RefusedWay:
     """The cells of a way that the stopping box refused, holding the robot facing it for `after_s`."""
 
-    def __init__(self, size: int, after_s: float) -> None:
+    def __init__(self, size: int, after_s: float, spare: npt.NDArray[np.bool_] | None = None) -> None:
         self.cells = np.zeros(size, dtype=np.bool_)  # flat, refused for the rest of the mission
         self.after_s = after_s
+        # Refused only when nothing else in the box is new: the goal's clearance (goal_clearance).
+        # Refused, it blocks the goal from every side; a goal the box refuses from one side may
+        # still be reached from another.
+        self.spare = spare
         self.refusals = 0
         self._since: float | None = None
 
@@ -140,8 +146,20 @@ class RefusedWay:
             return False
         self._since = now  # a hold that goes on counts anew from here
         new = in_box[~self.cells[in_box]]
+        if self.spare is not None and not self.spare[new].all():
+            new = new[~self.spare[new]]
         if new.size == 0:
             return False
         self.cells[new] = True
         self.refusals += 1
         return True
+
+
+def goal_clearance(grid: GridSpec, goal: tuple[float, float], radius_m: float) -> npt.NDArray[np.bool_]:
+    """The cells (flat) whose centres lie within `radius_m` of the goal cell's centre: blocked as
+    whole squares, any of them blocks the goal (planner.lethal_radius_m)."""
+    row, col = grid.world_to_cell(*goal)
+    rows, cols = np.indices(grid.shape)
+    d = np.hypot(rows - row, cols - col) * grid.resolution
+    near: npt.NDArray[np.bool_] = d <= radius_m * (1.0 + 1e-9)
+    return near.reshape(-1)

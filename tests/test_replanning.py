@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from glassbot.mapper import GridSpec
 from glassbot.planner import GoalBlocked, OutsideGrid, StartBlocked, Unreachable
-from glassbot.replanning import ObstacleAge, Outcome, PlanRetry, RefusedWay, is_final
+from glassbot.replanning import ObstacleAge, Outcome, PlanRetry, RefusedWay, goal_clearance, is_final
 
 UNREACHABLE = Unreachable("no way round", start=(0.0, 0.0), goal=(3.0, 0.0))
 BOXED_IN = StartBlocked("boxed in", xy=(0.0, 0.0), cell=(5, 5))
@@ -102,3 +103,19 @@ def test_a_way_is_refused_only_after_the_box_held_the_robot_for_the_whole_time()
     more = np.array([4, 5], dtype=np.int64)
     assert not way.held(110.1, more) and way.held(110.3, more)
     assert np.flatnonzero(way.cells).tolist() == [2, 3, 4, 5] and way.refusals == 2
+
+
+def test_the_goals_clearance_is_refused_only_when_the_box_holds_nothing_else_new() -> None:
+    grid = GridSpec(0.15, 10, 10, 0.0, 0.0)
+    spare = goal_clearance(grid, (0.80, 0.80), radius_m=0.30)  # goal cell (5, 5): its 8 neighbours too
+    rows, cols = np.divmod(np.flatnonzero(spare), 10)
+    assert {(int(r), int(c)) for r, c in zip(rows, cols, strict=True)} == {
+        (5 + dr, 5 + dc) for dr in (-2, -1, 0, 1, 2) for dc in (-2, -1, 0, 1, 2) if dr * dr + dc * dc <= 4
+    }
+    way = RefusedWay(100, after_s=1.0, spare=spare)
+    box = np.array([52, 53, 54, 55], dtype=np.int64)  # row 5, cols 2-5: col 2 is outside the clearance
+    assert not way.held(0.0, box) and way.held(1.0, box)
+    assert np.flatnonzero(way.cells).tolist() == [52]  # the goal can still be reached from another side
+    # Held again with nothing but the clearance left to refuse: the way to the goal is refused.
+    assert way.held(2.0, box)
+    assert np.flatnonzero(way.cells).tolist() == [52, 53, 54, 55] and way.refusals == 2
