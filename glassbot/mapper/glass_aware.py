@@ -144,6 +144,7 @@ class GlassAwareMapper:
         self._moved_scans = 0
         self._round = 0
         self._panes = np.zeros((0, 6), dtype=np.float64)
+        self._segment_buffer = np.zeros((0, 2))  # mirror.line_segments' output
         self._last_sensor: tuple[float, float] | None = None
         self.stats = {"ghost_echoes": 0, "votes": 0, "cells_cleared": 0, "panes_rejected": 0}
 
@@ -424,26 +425,15 @@ class GlassAwareMapper:
         step = math.pi / n_phi
         phi0 = (k + 0.5) * step
         rho0 = (b + 0.5) * self._rho_res - self._reach
-        v = self._ring[~np.isnan(self._ring[:, 0])]
-        dphi = v[:, 0] - phi0
-        rho = v[:, 1].copy()
-        wrap = np.abs(dphi) > 0.5 * math.pi  # the same line seen as (φ ± π, −ρ)
-        dphi[wrap] -= np.sign(dphi[wrap]) * math.pi
-        rho[wrap] = -rho[wrap]
-        near = (np.abs(dphi) <= 1.5 * step) & (np.abs(rho - rho0) <= 2.0 * self._rho_res)
-        if np.count_nonzero(near) < 5:
-            return phi0, rho0
         # The mode of the votes, on a fine grid (0.25°, 1 cm) smoothed over its neighbours: votes
         # from wrong sources scatter around the peak, so their median is pulled, their mode is not.
         dphi_bins = np.arange(-1.5 * step, 1.5 * step + 1e-9, math.radians(0.25))
         rho_bins = np.arange(rho0 - 2.0 * self._rho_res, rho0 + 2.0 * self._rho_res + 1e-9, 0.01)
-        hist, _, _ = np.histogram2d(dphi[near], rho[near], bins=(dphi_bins, rho_bins))
-        smooth = hist.copy()
-        smooth[1:, :] += hist[:-1, :]
-        smooth[:-1, :] += hist[1:, :]
-        smooth[:, 1:] += smooth[:, :-1].copy()
-        smooth[:, :-1] += smooth[:, 1:].copy()
-        i, j = np.unravel_index(int(np.argmax(smooth)), smooth.shape)
+        near, i, j = mirror.vote_mode(
+            self._ring, phi0, rho0, 1.5 * step, 2.0 * self._rho_res, dphi_bins, rho_bins
+        )
+        if near < 5:
+            return phi0, rho0
         phi = phi0 + 0.5 * float(dphi_bins[i] + dphi_bins[i + 1])
         r = 0.5 * float(rho_bins[j] + rho_bins[j + 1])
         if phi < 0.0:
@@ -485,83 +475,32 @@ class GlassAwareMapper:
             self._acc[kk, max(0, b0 - bw) : b0 + bw + 1] = 0.0
 
     def _segments(self, line: PaneLine) -> list[tuple[float, float]]:
-        """The stretches of the line that hold a pane, each with enough evidence.
+        """The stretches of the line that hold a pane, each with enough evidence (`mirror.line_segments`).
 
         A bin holds a pane where predicted ghosts appeared (or the pane echoed) at least
         `support_ratio` times as often as beams passed beyond them; a post or frame on the line (direct
         echoes) joins the panes either side of it; a gap of bins not judged open is bridged up to
-        `max_gap_bins`. Bins are judged only once their fading evidence reaches `bin_min_matches`.
+        `max_gap_bins`. Bins are judged only once their fading evidence reaches `bin_min_matches`. A
+        run is a pane when `min_pane_bins` of its bins support one and, for a line not yet confirmed,
+        they hold `confirm_matches` matches and fewer "ghosts" as strong as their sources (a symmetric
+        room, no mirror). Widened to a post or frame within `frame_reach_m`, the pane ends where that
+        bin begins: the post's cell is an obstacle of its own (its echoes), and a pane drawn across it
+        would reach a bin past it, into a doorway beside the post.
         """
-        g = self.glass
-        c = line.counts
-        match, miss, strong, echo = c[mirror.V_MATCH], c[mirror.V_MISS], c[mirror.V_STRONG], c[mirror.V_ECHO]
-        against = miss + strong
-        if line.state.shape[0] != match.shape[0]:
-            line.state = np.zeros(match.shape[0], np.int8)
-        judged = (match + against + echo) >= g.bin_min_matches
-        pane = ((match >= g.support_ratio * against) | (echo >= against)) & (match + echo >= 1.0)
-        line.state[judged] = np.where(pane[judged], 1, -1)
-        support = line.state > 0
-        solid = self._solid_bins(line)
-        refuted = (line.state < 0) & ~solid
-        res = self.spec.resolution
-        out: list[tuple[float, float]] = []
-        idx = np.flatnonzero(support | solid)
-        if idx.size == 0:
-            return out
-        runs: list[tuple[int, int]] = []
-        start = prev = int(idx[0])
-        for j in idx[1:]:
-            i = int(j)
-            if i - prev - 1 <= g.max_gap_bins and not refuted[prev + 1 : i].any():
-                prev = i
-                continue
-            runs.append((start, prev))
-            start = prev = i
-        runs.append((start, prev))
-        for r0, r1 in runs:
-            inside = np.flatnonzero(support[r0 : r1 + 1])
-            if inside.size < g.min_pane_bins:
-                continue
-            b0, b1 = r0 + int(inside[0]), r0 + int(inside[-1])  # a run ends where its evidence does
-            if not line.confirmed:
-                matched = float(match[b0 : b1 + 1].sum())
-                if matched < g.confirm_matches:
-                    continue
-                if float(strong[b0 : b1 + 1].sum()) > matched:
-                    continue  # the "ghosts" are as strong as their sources: a symmetric room, no mirror
-            # Widened to a post or frame, the pane ends where that bin begins: the post's cell is an
-            # obstacle of its own (its echoes), and a pane drawn across it would reach a bin past it,
-            # into a doorway beside the post.
-            w0 = self._bounded(b0, -1, solid, refuted)
-            w1 = self._bounded(b1, +1, solid, refuted)
-            a0 = line.a_min + (w0 + 1 if w0 < b0 else b0) * res
-            a1 = line.a_min + (w1 if w1 > b1 else b1 + 1) * res
-            out.append((a0, a1))
-        return out
-
-    def _solid_bins(self, line: PaneLine) -> npt.NDArray[np.bool_]:
-        """Bins of the line whose cell holds direct echoes: a post, a frame, a wall it meets."""
-        spec = self.spec
+        g, spec = self.glass, self.spec
+        n_bins = line.counts.shape[1]
+        if line.state.shape[0] != n_bins:
+            line.state = np.zeros(n_bins, np.int8)
+        if self._segment_buffer.shape[0] < n_bins:
+            self._segment_buffer = np.zeros((n_bins, 2))
         nx, ny = line.normal
-        a = line.a_min + (np.arange(line.counts.shape[1]) + 0.5) * spec.resolution
-        rows, cols = spec.world_to_cells(line.rho * nx - a * ny, line.rho * ny + a * nx)
-        inside = (rows >= 0) & (rows < spec.height) & (cols >= 0) & (cols < spec.width)
-        solid = np.zeros(a.shape[0], dtype=np.bool_)
-        solid[inside] = self.hits[rows[inside], cols[inside]] >= self.glass.surface_min_hits
-        return solid
-
-    def _bounded(
-        self, b: int, direction: int, solid: npt.NDArray[np.bool_], refuted: npt.NDArray[np.bool_]
-    ) -> int:
-        """Widen a run's end to an opaque post or frame on the line within `frame_reach_m`."""
-        for k in range(1, math.ceil(self.glass.frame_reach_m / self.spec.resolution) + 1):
-            bb = b + direction * k
-            if bb < 0 or bb >= solid.shape[0] or refuted[bb]:
-                return b
-            if solid[bb]:
-                return bb
-        return b
+        n = mirror.line_segments(
+            line.counts, line.state, line.confirmed, nx, ny, line.rho, line.a_min, self._hits,
+            g.surface_min_hits, spec.origin_x, spec.origin_y, spec.resolution, spec.width, spec.height,
+            g.bin_min_matches, g.support_ratio, g.min_pane_bins, g.confirm_matches, g.max_gap_bins,
+            math.ceil(g.frame_reach_m / spec.resolution), self._segment_buffer,
+        )  # fmt: skip
+        return [(float(a0), float(a1)) for a0, a1 in self._segment_buffer[:n]]
 
     def _refute_crossed(self, sx: float, sy: float) -> None:
         """The laser itself went through a line: no pane is where it passed."""

@@ -659,6 +659,152 @@ def add_echoes(  # noqa: PLR0917 (a numba kernel)
             rcount[c] += 1
 
 
+@njit
+def vote_mode(  # noqa: PLR0917 (a numba kernel)
+    ring: FloatArray,
+    phi0: float,
+    rho0: float,
+    half_phi: float,
+    half_rho: float,
+    phi_edges: FloatArray,
+    rho_edges: FloatArray,
+) -> tuple[int, int, int]:
+    """The mode of the `ring`'s votes (φ, ρ) within `half_phi`, `half_rho` of (φ0, ρ0), on the grid
+    of `phi_edges` (offsets from φ0) × `rho_edges`, each bin smoothed over its eight neighbours.
+
+    A vote is the same line again as (φ ± π, −ρ). Returns the number of votes near (φ0, ρ0) and the
+    mode's bin (i, j); bins are numpy.histogram2d's (right edge open but the last's)."""
+    n_i = phi_edges.shape[0] - 1
+    n_j = rho_edges.shape[0] - 1
+    hist = np.zeros((n_i, n_j))
+    near = 0
+    for k in range(ring.shape[0]):
+        phi = ring[k, 0]
+        if math.isnan(phi):
+            continue
+        dphi = phi - phi0
+        rho = ring[k, 1]
+        if abs(dphi) > 0.5 * math.pi:
+            dphi -= math.copysign(math.pi, dphi)
+            rho = -rho
+        if abs(dphi) > half_phi or abs(rho - rho0) > half_rho:
+            continue
+        near += 1
+        if not (phi_edges[0] <= dphi <= phi_edges[n_i] and rho_edges[0] <= rho <= rho_edges[n_j]):
+            continue
+        i = min(n_i - 1, np.searchsorted(phi_edges, dphi, side="right") - 1)
+        j = min(n_j - 1, np.searchsorted(rho_edges, rho, side="right") - 1)
+        hist[i, j] += 1.0
+    smooth = hist.copy()
+    smooth[1:, :] += hist[:-1, :]
+    smooth[:-1, :] += hist[1:, :]
+    for j in range(n_j - 1, 0, -1):  # plus the neighbour below (downwards: not yet summed itself)
+        smooth[:, j] += smooth[:, j - 1]
+    for j in range(n_j - 1):  # then plus the one above, as summed in the first pass
+        smooth[:, j] += smooth[:, j + 1]
+    best = np.argmax(smooth)
+    return near, best // n_j, best % n_j
+
+
+@njit
+def line_segments(  # noqa: PLR0917 (a numba kernel)
+    counts: F32Array,
+    state: npt.NDArray[np.int8],
+    confirmed: bool,
+    nx: float,
+    ny: float,
+    rho: float,
+    a_min: float,
+    hits: I32Array,
+    surface_min: int,
+    origin_x: float,
+    origin_y: float,
+    res: float,
+    width: int,
+    height: int,
+    bin_min: float,
+    support_ratio: float,
+    min_pane_bins: int,
+    confirm_matches: float,
+    max_gap_bins: int,
+    frame_bins: int,
+    out: FloatArray,
+) -> int:
+    """Judge the bins of a line and return its stretches that hold a pane (`GlassAwareMapper._segments`
+    says the rules): `state` is updated in place, the stretches (a0, a1) go into `out`, their number
+    is returned. A bin is solid where its cell holds `surface_min` direct echoes (a post, a frame)."""
+    n = counts.shape[1]
+    solid = np.zeros(n, dtype=np.bool_)
+    support = np.zeros(n, dtype=np.bool_)
+    refuted = np.zeros(n, dtype=np.bool_)
+    for b in range(n):
+        match = counts[V_MATCH, b]
+        against = counts[V_MISS, b] + counts[V_STRONG, b]
+        echo = counts[V_ECHO, b]
+        if match + against + echo >= bin_min:
+            pane = (match >= support_ratio * against or echo >= against) and match + echo >= 1.0
+            state[b] = 1 if pane else -1
+        a = a_min + (b + 0.5) * res
+        c = cell_at(rho * nx - a * ny, rho * ny + a * nx, origin_x, origin_y, res, width, height)
+        solid[b] = c >= 0 and hits[c] >= surface_min
+        support[b] = state[b] > 0
+        refuted[b] = state[b] < 0 and not solid[b]
+    n_out = 0
+    b = 0
+    while b < n:
+        if not (support[b] or solid[b]):
+            b += 1
+            continue
+        # A run: bins that support a pane or are solid, bridged over gaps of max_gap_bins at most
+        # that nothing refutes.
+        r0 = r1 = b
+        k = b + 1
+        while k < n:
+            if support[k] or solid[k]:
+                r1 = k
+            elif k - r1 > max_gap_bins or refuted[k]:
+                break
+            k += 1
+        b = r1 + 1
+        b0, b1, inside = -1, -1, 0
+        for k in range(r0, r1 + 1):
+            if support[k]:
+                inside += 1
+                b1 = k
+                if b0 < 0:
+                    b0 = k
+        if inside < min_pane_bins:
+            continue
+        if not confirmed:
+            matched = 0.0
+            strong = 0.0
+            for k in range(b0, b1 + 1):
+                matched += counts[V_MATCH, k]
+                strong += counts[V_STRONG, k]
+            if matched < confirm_matches or strong > matched:
+                continue  # too little evidence, or "ghosts" as strong as their sources: no mirror
+        w0 = _frame_end(b0, -1, solid, refuted, frame_bins)
+        w1 = _frame_end(b1, 1, solid, refuted, frame_bins)
+        out[n_out, 0] = a_min + (w0 + 1 if w0 < b0 else b0) * res
+        out[n_out, 1] = a_min + (w1 if w1 > b1 else b1 + 1) * res
+        n_out += 1
+    return n_out
+
+
+@njit
+def _frame_end(
+    b: int, direction: int, solid: npt.NDArray[np.bool_], refuted: npt.NDArray[np.bool_], frame_bins: int
+) -> int:
+    """Widen a run's end `b` to an opaque post or frame on the line within `frame_bins`."""
+    for k in range(1, frame_bins + 1):
+        bb = b + direction * k
+        if bb < 0 or bb >= solid.shape[0] or refuted[bb]:
+            return b
+        if solid[bb]:
+            return bb
+    return b
+
+
 def compile_kernels() -> None:
     """Run every kernel once on a tiny grid, so that none compiles inside the daemon's loop (numba
     compiles on first call; the disk cache makes later runs quick)."""
@@ -694,4 +840,9 @@ def compile_kernels() -> None:
     reclassify_cells(
         i32, i32.copy(), f32, f32.copy(), f32.copy(), i32.copy(), True, 1.0, panes, 1, *grid,
         0.1, 0.1, 0.1, cells.copy(), f32.copy(), f32.copy(),
+    )  # fmt: skip
+    vote_mode(np.zeros((4, 2)), 0.1, 0.1, 0.1, 0.1, np.linspace(-0.1, 0.1, 3), np.linspace(0.0, 0.2, 3))
+    line_segments(
+        np.zeros((N_VERDICTS, 20), np.float32), np.zeros(20, np.int8), False, 0.0, 1.0, 0.3, -1.0, i32, 1,
+        *grid, 6.0, 0.5, 4, 60.0, 2, 2, np.zeros((20, 2)),
     )  # fmt: skip
