@@ -113,6 +113,7 @@ class GlassAwareMapper:
         self._rsum = np.zeros(size, dtype=np.float32)
         self._rcount = np.zeros(size, dtype=np.int32)
         self._pane_cells = np.zeros(size, dtype=np.bool_)
+        self._pane_index = np.zeros(0, dtype=np.intp)  # the pane cells, flat, as last drawn
         self._behind = np.zeros(size, dtype=np.bool_)  # real surfaces seen through a known pane
         self._line = line_buffer(spec)
         g = self.glass
@@ -230,9 +231,10 @@ class GlassAwareMapper:
         pane_owner = np.full(n, -1, dtype=np.int32)
         # What can be mirrored: the direct hits, less the panes themselves (a pane shows in a mirror
         # only by its faint near-normal echo; its own cells as sources made phantom lines behind it).
-        surface = (
-            np.where(self._pane_cells, 0, self._hits).astype(np.int32) if self._panes.shape[0] else self._hits
-        )
+        surface = self._hits
+        if self._panes.shape[0]:
+            surface = self._hits.copy()
+            surface[self._pane_index] = 0
         if self._panes.shape[0] and g.mirror:
             self.stats["ghost_echoes"] += mirror.explain_beams(
                 sx, sy, dirx, diry, ranges, rssi, self._panes, surface, g.surface_min_hits,
@@ -535,6 +537,7 @@ class GlassAwareMapper:
             k = supercover(r0, c0, r1, c1, spec.width, spec.height, self._line)
             cells = self._line[:k]
             self._pane_cells[cells[cells >= 0]] = True
+        self._pane_index = np.flatnonzero(self._pane_cells)
         self._behind[:] = False
         if self._panes.shape[0]:
             g = self.glass

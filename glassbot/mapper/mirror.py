@@ -157,6 +157,24 @@ def surface_point(c: int, hits: I32Array, pos_x: F32Array, pos_y: F32Array) -> t
     return pos_x[c] / n, pos_y[c] / n
 
 
+# The sources one echo remembers having voted for: the nearer slides of all orientations meet near
+# the echo, where one source is met many times.
+SEEN_MAX = 64
+
+
+@njit
+def _clip(f: float, b: float, lo: float, hi: float, j0: int, j1: int) -> tuple[int, int]:  # noqa: PLR0917 (a numba kernel)
+    """The samples j of [j0, j1] at which f + j b may lie in [lo, hi) (a sample more either side:
+    rounding never drops one). Empty: j0 > j1."""
+    if abs(b) < 1e-12:
+        return (j0, j1) if lo <= f < hi else (1, 0)
+    ja = (lo - f) / b
+    jb = (hi - f) / b
+    if ja > jb:
+        ja, jb = jb, ja
+    return max(j0, math.floor(ja) - 1), min(j1, math.ceil(jb) + 1)
+
+
 @njit
 def vote_mirrors(  # noqa: PLR0917 (a numba kernel)
     sx: float,
@@ -203,9 +221,21 @@ def vote_mirrors(  # noqa: PLR0917 (a numba kernel)
     """
     n_phi = cos_phi.shape[0]
     n_rho = acc.shape[1]
+    n_ring = ring.shape[0]
     phi_step = math.pi / n_phi
     votes = 0
-    seen = np.empty(64, dtype=np.int64)
+    seen_by = np.full(surface.shape[0], -1, dtype=np.int32)  # the last echo each source voted for
+    # The sources, and the box of cells they lie in: the slides are marched only there.
+    is_source = np.empty(surface.shape[0], dtype=np.bool_)
+    col0, row0, col1, row1 = width, height, -1, -1
+    for c in range(surface.shape[0]):
+        is_source[c] = surface[c] >= surface_min
+        if is_source[c]:
+            col, row = c % width, c // width
+            col0, row0, col1, row1 = min(col0, col), min(row0, row), max(col1, col), max(row1, row)
+    if col1 < 0:
+        return 0, ring_at
+    inv_res = 1.0 / res
     for i in range(offset, ranges.shape[0], stride):
         r = ranges[i]
         if r <= 0.0:
@@ -226,25 +256,31 @@ def vote_mirrors(  # noqa: PLR0917 (a numba kernel)
                 continue
             mx = dx - 2.0 * dn * nx
             my = dy - 2.0 * dn * ny
-            # q(t) = s + r d' + 2 t (d·n) n: one cell along n per step.
+            # q(t) = s + r d' + 2 t (d·n) n, sampled from t = min_t up to t1 one cell apart along n:
+            # in cells, sample j lies at f0 + j b.
             step = res / (2.0 * abs(dn))
-            t = min_t
-            while t <= t1:
-                qx = sx + r * mx + 2.0 * t * dn * nx
-                qy = sy + r * my + 2.0 * t * dn * ny
-                t += step
-                c = cell_at(qx, qy, origin_x, origin_y, res, width, height)
-                if c < 0 or surface[c] < surface_min:
+            bx = 2.0 * step * dn * nx * inv_res
+            by = 2.0 * step * dn * ny * inv_res
+            fx = (sx + r * mx + 2.0 * min_t * dn * nx - origin_x) * inv_res
+            fy = (sy + r * my + 2.0 * min_t * dn * ny - origin_y) * inv_res
+            j0, j1 = _clip(fx, bx, col0, col1 + 1, 0, math.floor((t1 - min_t) / step))
+            j0, j1 = _clip(fy, by, row0, row1 + 1, j0, j1)
+            fx += j0 * bx
+            fy += j0 * by
+            for _ in range(j0, j1 + 1):
+                col = math.floor(fx)
+                row = math.floor(fy)
+                fx += bx
+                fy += by
+                if not (0 <= row < height and 0 <= col < width):
                     continue
-                dup = False
-                for j in range(n_seen):
-                    if seen[j] == c:
-                        dup = True
-                        break
-                if dup:
+                c = row * width + col
+                if not is_source[c]:
                     continue
-                if n_seen < seen.shape[0]:
-                    seen[n_seen] = c
+                if seen_by[c] == i:
+                    continue  # a source votes once an echo (the first SEEN_MAX of them are remembered)
+                if n_seen < SEEN_MAX:
+                    seen_by[c] = i
                     n_seen += 1
                 if is_weaker(rssi[i], c, rsum, rcount, rssi_margin, use_rssi) == 0:
                     continue
@@ -286,7 +322,9 @@ def vote_mirrors(  # noqa: PLR0917 (a numba kernel)
                     votes += 1
                     ring[ring_at, 0] = phi
                     ring[ring_at, 1] = rho
-                    ring_at = (ring_at + 1) % ring.shape[0]
+                    ring_at += 1
+                    if ring_at == n_ring:
+                        ring_at = 0
     return votes, ring_at
 
 
