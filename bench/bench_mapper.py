@@ -18,7 +18,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from glassbot.config import MapperConfig
-from glassbot.mapper import GlassAwareMapper, GridSpec, RawMapper, TransparentMapper, grid_around
+from glassbot.mapper import GlassAwareMapper, GridSpec, RawMapper, TransparentMapper, grid_around, mirror
 from glassbot.types import LaserScan, Pose2D
 from tests.mapper_scans import Segment, cast, room, scan
 
@@ -63,6 +63,7 @@ def timed(fn: Callable[[], object]) -> float:
 
 def run(name: str, spec: GridSpec, scans: list[tuple[LaserScan, Pose2D]]) -> None:
     cfg = MapperConfig()
+    mirror.compile_kernels()  # as the daemon does at start: kernels a short drive never calls
     for cls in (TransparentMapper, GlassAwareMapper, RawMapper):  # warm-up: compile or load every kernel
         w = cls(spec, cfg)
         for s, p in scans[:5]:
