@@ -282,8 +282,13 @@ class GlassAwareMapper:
         """Refine, confirm, trim or drop the lines under test; propose new ones from the vote table.
 
         Greedy, one pane a round: the line whose verdicts support a pane most strongly is confirmed,
-        its ghosts leave the surfaces, and the others start their verification again: a line
-        supported by ghosts as if they were surfaces loses that support once they are explained.
+        and its ghosts leave the surfaces. The other lines keep their evidence, less the bins their
+        viewpoints saw through the new pane (`_forget_behind`); the rest fades (`evidence_decay`),
+        and from now on the pane's explained echoes and claimed matches no longer count for them.
+        Resetting every other line instead, as this did before, let a run of false panes (a room's
+        midline between two opposite walls, one seen through glass) wipe a true pane's evidence
+        each time one was confirmed or trimmed, until the true line expired unconfirmed: glass_room's
+        south-west corner, hit at 45° (docs/glass.md).
         """
         g = self.glass
         self._round += 1
@@ -328,12 +333,6 @@ class GlassAwareMapper:
         if changed:
             self._unjudge_behind_panes()
             self._rebuild_panes()
-            # Evidence gathered before these panes explained their ghosts is stale, and so are the
-            # bins judged on it: a bin kept as support would confirm a pane on fresh matches elsewhere.
-            for other in self.lines:
-                if not other.confirmed:
-                    other.counts[:] = 0.0
-                    other.state[:] = 0
 
     def _unjudge_behind_panes(self) -> None:
         """A confirmed pane's bins that its views saw through a stronger pane are unjudged, and it is
