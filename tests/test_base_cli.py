@@ -30,7 +30,7 @@ async def emu(port: Path) -> AsyncIterator[P3dxEmulator]:
         yield e
 
 
-async def _glassbot(*args: str) -> asyncio.subprocess.Process:
+async def _glassbot(*args: str, sigint_ignored: bool = False) -> asyncio.subprocess.Process:
     env = {k: v for k, v in os.environ.items() if k != "GLASSBOT_CONFIG"}  # not the shell's config
     return await asyncio.create_subprocess_exec(
         sys.executable,
@@ -42,6 +42,8 @@ async def _glassbot(*args: str) -> asyncio.subprocess.Process:
         stdout=asyncio.subprocess.PIPE,
         stderr=asyncio.subprocess.PIPE,
         env=env,
+        # As a background job of a script starts it: SIGINT ignored, inherited across exec.
+        preexec_fn=(lambda: signal.signal(signal.SIGINT, signal.SIG_IGN)) if sigint_ignored else None,
     )
 
 
@@ -103,14 +105,23 @@ async def test_drive_reports_the_final_pose_once_the_robot_stands(emu: P3dxEmula
     assert x == pytest.approx(emu.robot.odom_pose.x, abs=0.005)
 
 
-async def test_ctrl_c_stops_the_robot_at_once(emu: P3dxEmulator, port: Path) -> None:
-    proc = await _glassbot("base", "drive", "--port", str(port), "--v", "0.3", "--seconds", "60")
+@pytest.mark.parametrize(
+    ("signum", "sigint_ignored"),
+    [(signal.SIGINT, False), (signal.SIGINT, True), (signal.SIGTERM, False)],
+    ids=["ctrl-c", "ctrl-c-started-with-sigint-ignored", "sigterm"],
+)
+async def test_ctrl_c_or_sigterm_stops_the_robot_at_once(
+    emu: P3dxEmulator, port: Path, signum: signal.Signals, sigint_ignored: bool
+) -> None:
+    proc = await _glassbot(
+        "base", "drive", "--port", str(port), "--v", "0.3", "--seconds", "60", sigint_ignored=sigint_ignored
+    )
     try:
         await eventually(lambda: emu.robot.v > 0.1, "the robot drives", within=20.0)
-        proc.send_signal(signal.SIGINT)
+        proc.send_signal(signum)
         async with asyncio.timeout(10.0):
             out, _ = await proc.communicate()
-        assert proc.returncode == 130
+        assert proc.returncode == 128 + signum
         assert "stopped" in out.decode()
         assert emu.robot.cmd_v == 0.0  # STOP, not the firmware watchdog
         assert emu.firmware.watchdog_trips == 0 and emu.firmware.commands[Command.STOP] >= 2

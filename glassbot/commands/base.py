@@ -1,8 +1,9 @@
 """`glassbot base info|drive`: talk to the P3-DX directly (or to the emulator), for bring-up and checks.
 
 `info` connects without powering the motors and prints what the robot says about itself. `drive`
-powers them, drives at a fixed (clamped) speed for a while and stops; Ctrl-C stops it at once, and
-any device trouble stops it too (the driver's doing), with the cause on stderr and exit code 1.
+powers them, drives at a fixed (clamped) speed for a while and stops; Ctrl-C (or SIGTERM) stops it at
+once, exit code 130 (143), and any device trouble stops it too (the driver's doing), with the cause
+on stderr and exit code 1.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ import asyncio
 import contextlib
 import json
 import math
+import signal
 import sys
 import time
 from typing import TYPE_CHECKING, Any
@@ -158,7 +160,46 @@ async def _standstill(base: P3dx) -> Odometry | None:
     return odo
 
 
+class Stopped(Exception):
+    """The drive was stopped by a signal (`signum`): SIGINT (Ctrl-C) or SIGTERM (kill, systemd)."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+def _stop_on_signals() -> list[int]:
+    """SIGINT and SIGTERM cancel the running task, once; returns the list the signals go into.
+
+    Installed here, not left to asyncio.run: a process started with SIGINT ignored (a background job
+    of a script inherits that) would drive on through Ctrl-C, and SIGTERM would kill it without a
+    STOP, leaving the robot to its firmware's watchdog."""
+    loop = asyncio.get_running_loop()
+    task = asyncio.current_task()
+    assert task is not None
+    received: list[int] = []
+
+    def on_signal(signum: int) -> None:
+        if not received:
+            task.cancel()
+        received.append(signum)
+
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        loop.add_signal_handler(signum, on_signal, signum)
+    return received
+
+
 async def _drive(base_cfg: config.BaseConfig, port: str, v: float, omega: float, seconds: float) -> None:
+    received = _stop_on_signals()
+    try:
+        await _drive_for(base_cfg, port, v, omega, seconds)
+    except asyncio.CancelledError:
+        if received:
+            raise Stopped(received[0]) from None
+        raise
+
+
+async def _drive_for(base_cfg: config.BaseConfig, port: str, v: float, omega: float, seconds: float) -> None:
     from glassbot.drivers.aria_p3dx import P3dx
 
     async with P3dx.from_config(base_cfg, url=port) as base:
@@ -182,7 +223,7 @@ async def _drive(base_cfg: config.BaseConfig, port: str, v: float, omega: float,
                         flush=True,
                     )
         finally:
-            # Ctrl-C lands here too (asyncio.run cancels us): stop first, then close() does the rest.
+            # Ctrl-C and SIGTERM land here too (they cancel us): stop first, then close() does the rest.
             if base.connected:
                 await base.stop()
                 print("stopped", flush=True)
@@ -205,4 +246,7 @@ def run_drive(args: argparse.Namespace) -> int:
     except DeviceError as err:
         print(f"error: {err}", file=sys.stderr)
         return 1
+    except Stopped as stop:
+        print(f"interrupted ({stop})", file=sys.stderr)
+        return 128 + stop.signum  # as a shell reports a process the signal ended: 130, 143
     return 0
