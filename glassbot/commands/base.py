@@ -19,7 +19,7 @@ import time
 from typing import TYPE_CHECKING, Any
 
 from glassbot import config
-from glassbot.errors import DeviceError
+from glassbot.errors import DeviceError, GlassbotError
 
 if TYPE_CHECKING:  # the driver is imported when a subcommand runs: `glassbot --help` stays fast
     from glassbot.drivers.aria_p3dx import P3dx
@@ -160,7 +160,7 @@ async def _standstill(base: P3dx) -> Odometry | None:
     return odo
 
 
-class Stopped(Exception):
+class Stopped(GlassbotError):
     """The drive was stopped by a signal (`signum`): SIGINT (Ctrl-C) or SIGTERM (kill, systemd)."""
 
     def __init__(self, signum: int) -> None:
