@@ -483,10 +483,10 @@ class GlassAwareMapper:
         echoes) joins the panes either side of it; a gap of bins not judged open is bridged up to
         `max_gap_bins`. Bins are judged only once their fading evidence reaches `bin_min_matches`. A
         run is a pane when `min_pane_bins` of its bins support one and, for a line not yet confirmed,
-        they hold `confirm_matches` matches and fewer "ghosts" as strong as their sources (a symmetric
-        room, no mirror). Widened to a post or frame within `frame_reach_m`, the pane ends where that
-        bin begins: the post's cell is an obstacle of its own (its echoes), and a pane drawn across it
-        would reach a bin past it, into a doorway beside the post.
+        they hold `confirm_matches` matches and no more "ghosts" as strong as their sources than
+        matches (a symmetric room, no mirror). Widened to a post or frame within `frame_reach_m`, the
+        pane ends where that bin begins: the post's cell is an obstacle of its own (its echoes), and a
+        pane drawn across it would reach a bin past it, into a doorway beside the post.
         """
         g, spec = self.glass, self.spec
         n_bins = line.counts.shape[1]
