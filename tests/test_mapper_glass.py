@@ -23,7 +23,7 @@ from glassbot.mapper.transparent import TransparentMapper
 from glassbot.sim.laser import LMS100_ANGLE_INCREMENT, LMS100_ANGLE_MIN, LaserModel
 from glassbot.sim.world import World
 from glassbot.types import LaserScan, Pose2D
-from tests.mapper_scans import BEAMS, cast, room
+from tests.mapper_scans import BEAMS, Segment, cast, room, scan
 
 MOUNT = Mount()
 
@@ -224,3 +224,32 @@ def test_echoes_brighter_than_every_diffuse_surface_are_specular_and_without_rss
     walls = np.argwhere((lit.hits > 0) & ~specular)
     assert len(walls) > 3 * len(set(bright))  # the rest of the room's walls
     assert dark.specular().all()
+
+
+def test_the_ghosts_of_a_wall_met_at_a_slant_are_ghosts_where_its_cells_begin_before_it() -> None:
+    # A known pane along y = 2, a wall along y = 0 lying 5 cm into its cells (y -0.05 to 0.10), the
+    # robot driving along y = 1. Beams rising at 30-78° meet the pane 12-60° off its normal and come
+    # back as the wall's mirror image near y = 4. A reflected ray that falls at 30-40° enters the
+    # wall's cells up to 0.2 m before it meets the wall, further than the match tolerance: measured
+    # to where the cell begins, its ghost was a direct echo, and such echoes left a row of obstacles
+    # where nothing is (glass_room: across its door). Measured to the wall's echoes, every one is a
+    # ghost.
+    spec = GridSpec(0.15, 70, 40, -0.5, -0.05)
+    m = GlassAwareMapper(spec, MapperConfig())
+    n_bins = math.ceil(2.0 * m._reach / spec.resolution) + 1
+    line = PaneLine(math.pi / 2.0, 2.0, -m._reach, np.zeros((mirror.N_VERDICTS, n_bins), np.float32), 0, 0)
+    line.confirmed, line.segments = True, [(-9.0, 0.5)]  # x from -0.5 to 9 (a = -x on this line)
+    m.lines = [line]
+    m._rebuild_panes()
+    segments = [Segment(-0.5, 0.0, 9.5, 0.0), Segment(-0.5, 2.0, 9.5, 2.0, glass=True)]
+    rng = np.random.default_rng(3)
+    for k in range(100):
+        pose = Pose2D(0.5 + 0.03 * k, 1.0, 0.0)
+        m.update(scan(cast(pose, segments, rng), k / 25.0), pose, False)
+    rows, _ = np.indices(spec.shape)
+    ghost_row = (spec.origin_y + (rows + 0.5) * spec.resolution > 3.6) & (
+        spec.origin_y + (rows + 0.5) * spec.resolution < 4.4
+    )
+    assert m._ghosts.reshape(spec.shape)[ghost_row].sum() > 2000
+    assert m.hits[ghost_row].sum() <= 0.02 * m._ghosts.reshape(spec.shape)[ghost_row].sum()
+    assert not (m.classify()[ghost_row] == CellClass.OBSTACLE).any()

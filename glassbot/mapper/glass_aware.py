@@ -239,7 +239,7 @@ class GlassAwareMapper:
             self.stats["ghost_echoes"] += mirror.explain_beams(
                 sx, sy, dirx, diry, ranges, rssi, self._panes, surface, g.surface_min_hits,
                 self._hits, self._pos_x, self._pos_y, self._rsum, self._rcount, use_rssi, margin, *common,
-                g.min_pane_distance_m, g.end_gap_m, tol, ghost, pane_t, pane_owner,
+                g.min_pane_distance_m, g.end_gap_m, tol, ghost, pane_t, pane_owner, self._hit_mask,
             )  # fmt: skip
         mirror.add_echoes(
             sx, sy, dirx, diry, ranges, rssi, ghost, pane_t, *common,

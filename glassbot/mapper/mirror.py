@@ -151,6 +151,52 @@ def first_surface(  # noqa: PLR0917 (a numba kernel)
 
 
 @njit
+def first_echo(  # noqa: PLR0917 (a numba kernel)
+    hx: float,
+    hy: float,
+    dx: float,
+    dy: float,
+    skip: float,
+    max_len: float,
+    surface: I32Array,
+    surface_min: int,
+    sub_mask: npt.NDArray[np.uint16],
+    origin_x: float,
+    origin_y: float,
+    res: float,
+    width: int,
+    height: int,
+) -> tuple[float, int]:
+    """`first_surface`, to the sub-square: the distance to the first sub-square that holds direct
+    echoes (`sub_mask`) in a cell with `surface_min` of them, and that cell, or (-1, -1).
+
+    A wall met at a slant is entered through a corner of its cells up to a cell's diagonal before the
+    ray meets the wall itself; what lies in that corner is free, and a mirror image there is no match."""
+    step = 0.5 * res
+    fine = res / (2 * SUB)
+    s = skip
+    while s <= max_len:
+        c = cell_at(hx + s * dx, hy + s * dy, origin_x, origin_y, res, width, height)
+        if c < 0 or surface[c] < surface_min:
+            s += step
+            continue
+        # A surface cell, entered at most a coarse step ago: walk it, and what follows it, finely.
+        f = max(skip, s - step)
+        while f <= max_len:
+            x = hx + f * dx
+            y = hy + f * dy
+            k = cell_at(x, y, origin_x, origin_y, res, width, height)
+            if k >= 0 and surface[k] >= surface_min:
+                if sub_mask[k] & sub_bit(x, y, origin_x, origin_y, res):
+                    return f, k
+            elif f > s:
+                break
+            f += fine
+        s = f
+    return -1.0, -1
+
+
+@njit
 def surface_point(c: int, hits: I32Array, pos_x: F32Array, pos_y: F32Array) -> tuple[float, float]:
     """Where in cell `c` its direct echoes lie (their mean): the surface, to a centimetre."""
     n = max(1, hits[c])
@@ -500,6 +546,7 @@ def explain_beams(  # noqa: PLR0917 (a numba kernel)
     ghost: npt.NDArray[np.bool_],
     pane_t: FloatArray,
     pane_owner: I32Array,
+    sub_mask: npt.NDArray[np.uint16],
 ) -> int:
     """Mark the echoes that are mirror images in the confirmed `panes` (rows nx, ny, ρ, a0, a1, line),
     and give each beam's distance to the first pane it crosses (`pane_t`, inf: none) and that pane's
@@ -507,7 +554,8 @@ def explain_beams(  # noqa: PLR0917 (a numba kernel)
 
     The nearest pane a beam crosses before its echo decides: the echo is a ghost when the reflected
     ray from the crossing meets a surface at the echo's remaining range (and its RSSI does not show it
-    as strong as that surface). Returns the number of ghosts.
+    as strong as that surface). The surface is met where its direct echoes are (`first_echo`, by the
+    sub-squares of `sub_mask`), not where the ray enters its cell. Returns the number of ghosts.
     """
     n = 0
     for i in range(ranges.shape[0]):
@@ -532,7 +580,7 @@ def explain_beams(  # noqa: PLR0917 (a numba kernel)
         dn = dx * nx + dy * ny
         mx = dx - 2.0 * dn * nx
         my = dy - 2.0 * dn * ny
-        m, c = first_surface(
+        m, c = first_echo(
             sx + best_t * dx,
             sy + best_t * dy,
             mx,
@@ -541,6 +589,7 @@ def explain_beams(  # noqa: PLR0917 (a numba kernel)
             r - best_t + tol,
             surface,
             surface_min,
+            sub_mask,
             origin_x,
             origin_y,
             res,
@@ -868,7 +917,7 @@ def compile_kernels() -> None:
     )  # fmt: skip
     explain_beams(
         0.1, 0.1, d, d, d, f, panes, i32, 1, i32, f32, f32, f32, i32, True, 1.0, *grid,
-        0.1, 0.1, 0.1, b, np.empty(n), np.empty(n, dtype=np.int32),
+        0.1, 0.1, 0.1, b, np.empty(n), np.empty(n, dtype=np.int32), np.zeros(w * h, dtype=np.uint16),
     )  # fmt: skip
     add_echoes(
         0.1, 0.1, d, d, f, f, b, pane_t, *grid, i32, i32.copy(), f32, f32.copy(), f32.copy(), i32.copy(),
