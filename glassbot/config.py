@@ -360,6 +360,11 @@ class PlannerConfig(_Section, frozen=True):
     # tracking's errors). The safety box reads the same. Off: every obstacle fills its square.
     surfaces: bool = True
     surface_margin_m: NonNegative = 0.035
+    # A cell seen under D_min keeps its square (a pane's echo there has no RSSI to tell it by), unless
+    # its echoes came from directions wider than this: a diffuse surface such as a door's jamb, seen
+    # from wherever the robot passed it; a clean pane echoes only within its lobe, some 25° wide
+    # (glassbot/mapper/directions.py). Then it keeps the sub-squares of its echoes, as a far cell does.
+    diffuse_arc_deg: Annotated[float, msgspec.Meta(gt=0, le=180)] = 40.0
 
 
 class FollowerConfig(_Section, frozen=True):

@@ -26,6 +26,7 @@ import numpy.typing as npt
 from glassbot import log
 from glassbot.config import Config, Goal, Mount
 from glassbot.localization import PoseEstimator
+from glassbot.mapper.directions import widest_arc_deg
 from glassbot.mapper.factory import make_mapper
 from glassbot.mapper.geometry import sensor_pose
 from glassbot.mapper.glass_aware import GlassAwareMapper
@@ -85,6 +86,7 @@ class MapPipeline:
         mc, dc, sc = cfg.mapper, cfg.daemon, cfg.safety
         self.grid = grid or GridSpec.around(0.0, 0.0, mc.width_m, mc.height_m, mc.resolution_m)
         self._mount = cfg.lidar.mount
+        self._diffuse_arc_deg = cfg.planner.diffuse_arc_deg
         self.mapper = make_mapper(self.grid, mc)
         # What the laser sees under D_min, which the paper's mapper drops, and what the safety box sees
         # while the robot stands (when the paper's mapper maps nothing): the planner must know it.
@@ -158,14 +160,19 @@ class MapPipeline:
         m = self.mapper
         if not isinstance(m, GlassAwareMapper):
             return None
-        # Only where the echoes came from a diffuse surface that the mapper saw itself: a specular one
-        # (glass near normal incidence) may go on unseen beyond where it echoed, and keeps its square.
-        # So does every cell seen under D_min, whatever else saw it: the close echoes' RSSI is not
-        # kept, and a pane seen near normal from afar can pass as diffuse (docs/glass.md, "The door
-        # refused": its sub-squares let a path cut a frameless corner).
-        near = np.zeros(self.grid.width * self.grid.height, dtype=np.bool_)
-        near[self.near.blocked] = True
-        masks = np.where(near | m.specular().reshape(-1), 0, m.hit_mask.reshape(-1)).astype(np.uint16)
+        # Only where the echoes came from a diffuse surface: a specular one (glass near normal
+        # incidence) may go on unseen beyond where it echoed, and keeps its square. So does a cell
+        # seen under D_min, whose close echoes' RSSI is not kept and where a pane seen near normal from
+        # afar can pass as diffuse (docs/glass.md: its sub-squares let a path cut a frameless corner),
+        # unless its echoes came from directions wider than a pane's lobe: a door's jamb, seen from
+        # wherever the robot passed it (mapper/directions.py), with its close echoes' sub-squares.
+        near = self.near.blocked
+        masks = m.hit_mask.reshape(-1).copy()
+        masks[near] |= self.near.sub_mask.reshape(-1)[near]
+        dirs = m.hit_dirs.reshape(-1)[near] | self.near.dirs.reshape(-1)[near]
+        narrow = near[widest_arc_deg(dirs) < self._diffuse_arc_deg]
+        masks[narrow] = 0
+        masks[m.specular().reshape(-1)] = 0
         panes = np.flatnonzero(blocked.reshape(-1) & m.pane_cells.reshape(-1))
         return build_surfaces(self.grid, masks, panes, panes=m.panes(), margin_m=margin_m)
 
@@ -180,6 +187,8 @@ class MapPipeline:
         """Copies of the classes and of every layer worth saving (the map files' content)."""
         layers = {name: np.array(layer, copy=True) for name, layer in self.mapper.layers().items()}
         layers["near_hits"] = self.near.hits.copy()
+        layers["near_mask"] = self.near.sub_mask.copy()
+        layers["near_dirs"] = self.near.dirs.copy()
         layers.update(self.localizer.layers())
         return self.classes.copy(), layers
 

@@ -49,8 +49,10 @@ def resume(
     classes computed from them into `classes`, and the search for the robot's pose begun; returns the
     saved map's obstacle cells (flat indices), to be marked in the classes after every update."""
     missing = restore_mapper(mapper, saved.layers)
-    if "near_hits" in saved.layers and saved.layers["near_hits"].shape == saved.grid.shape:
-        near.restore(saved.layers["near_hits"])
+    layers, shape = saved.layers, saved.grid.shape
+    if "near_hits" in layers and layers["near_hits"].shape == shape:
+        where = {k: layers[k] for k in ("near_mask", "near_dirs") if k in layers and layers[k].shape == shape}
+        near.restore(layers["near_hits"], where.get("near_mask"), where.get("near_dirs"))
     prior = np.flatnonzero(saved.classes.reshape(-1) == CellClass.OBSTACLE)
     mapper.classify(out=classes)
     mark(classes, prior)

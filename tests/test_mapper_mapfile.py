@@ -150,12 +150,13 @@ def test_where_in_its_cells_the_glass_aware_map_saw_echoes_survives_a_save(tmp_p
     spec = GridSpec(0.15, 34, 32, -0.6, -0.6)
     m = drive_through_room(GlassAwareMapper(spec, MapperConfig()))
     assert (m.hit_mask[m.hits > 0] != 0).all() and not m.hit_mask[m.hits == 0].any()
+    assert (m.hit_dirs[m.hits > 0] != 0).all() and not m.hit_dirs[m.hits == 0].any()
     save_layers(tmp_path / "state.npz", spec, m.layers())
     _, back = load_layers(tmp_path / "state.npz")
     fresh = GlassAwareMapper(spec, MapperConfig())
-    assert "hit_mask" not in restore_mapper(fresh, back)
-    assert np.array_equal(fresh.hit_mask, m.hit_mask)
-    del back["hit_mask"]  # a save from before the layer: the squares, and no complaint
+    assert not {"hit_mask", "hit_dirs"} & set(restore_mapper(fresh, back))
+    assert np.array_equal(fresh.hit_mask, m.hit_mask) and np.array_equal(fresh.hit_dirs, m.hit_dirs)
+    del back["hit_mask"], back["hit_dirs"]  # a save from before the layers: the squares, no complaint
     older = GlassAwareMapper(spec, MapperConfig())
     restore_mapper(older, back)
-    assert not older.hit_mask.any()
+    assert not older.hit_mask.any() and not older.hit_dirs.any()

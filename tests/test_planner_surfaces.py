@@ -176,3 +176,43 @@ def test_a_pane_cell_lies_on_its_pane_and_a_corner_of_two_panes_keeps_its_square
     assert s.known[on_pane] and not s.known[corner]  # a pane cell is its pane, never its echoes
     assert s.y0[on_pane] == pytest.approx(1.0) and s.y1[on_pane] == pytest.approx(1.0)
     assert s.mask[on_pane] == 0 and s.mask[corner] == 0
+
+
+def test_a_jamb_passed_close_keeps_where_its_echoes_fell_and_a_pane_passed_close_its_squares() -> None:
+    # The robot drives along y = 0.6 past a 5 cm jamb at (2.0, 1.0) and along a clean pane on y = 0.2,
+    # both within D_min. The jamb echoes from every direction the robot passed it and keeps the
+    # sub-squares of its echoes, so a doorway beside it stays as wide as it is; the pane echoes only
+    # near its normal, may go on unseen beyond where it echoed, and keeps its squares.
+    from glassbot.config import Config
+    from glassbot.mapper.geometry import sensor_pose
+    from glassbot.mapping_pipeline import MapPipeline
+    from glassbot.sim.laser import LMS100_ANGLE_INCREMENT, LMS100_ANGLE_MIN, LaserModel
+    from glassbot.types import LaserScan, Odometry
+
+    w = World.from_mapping(
+        {
+            "version": 1,
+            "name": "jamb and pane",
+            "walls": [{"points": [[-1.0, -1.5], [5.0, -1.5], [5.0, 3.0], [-1.0, 3.0]], "closed": True}],
+            "segments": [{"from": [1.0, 0.2], "to": [3.2, 0.2], "material": "glass", "thickness": 0.01}],
+            "posts": [{"center": [2.0, 1.0], "size": [0.05, 0.05]}],
+            "start": {"x": 1.0, "y": 0.6, "theta_deg": 0},
+        }
+    )
+    cfg = Config()
+    grid = GridSpec(0.15, 50, 40, -1.525, -1.525)
+    p = MapPipeline(cfg, grid)
+    laser = LaserModel(np.random.default_rng(5))
+    for i in range(200):  # 1.0 -> 3.0 m at 0.25 m/s, 25 scans a second
+        robot = Pose2D(1.0 + 0.01 * i, 0.6, 0.0)
+        p.add_odometry(1, Odometry(robot, 0.25, 0.0, i * 0.04))
+        r = laser.scan(w, sensor_pose(robot, cfg.lidar.mount))
+        p.update(LaserScan(r.ranges, LMS100_ANGLE_MIN, LMS100_ANGLE_INCREMENT, i * 0.04, r.rssi))
+    near = {int(k) for k in p.near.blocked}
+    jamb = grid.width * grid.world_to_cell(2.0, 0.975)[0] + grid.world_to_cell(2.0, 0.975)[1]
+    pane = [grid.width * r + c for r, c in (grid.world_to_cell(x, 0.2) for x in np.arange(1.5, 2.9, 0.15))]
+    assert jamb in near and len(near.intersection(pane)) >= 5
+    surfaces = p.surfaces(np.zeros(grid.shape, dtype=np.bool_), MARGIN)
+    assert surfaces is not None
+    assert surfaces.mask[jamb] != 0 and surfaces.mask[jamb] != 0xFFFF
+    assert all(surfaces.mask[k] == 0 for k in near.intersection(pane))

@@ -107,6 +107,7 @@ class GlassAwareMapper:
         size = spec.width * spec.height
         self._hits = np.zeros(size, dtype=np.int32)
         self._hit_mask = np.zeros(size, dtype=np.uint16)  # where in each cell direct echoes fell
+        self._hit_dirs = np.zeros(size, dtype=np.uint64)  # from which directions (mapper/directions.py)
         self._ghosts = np.zeros(size, dtype=np.int32)
         self._view_x = np.zeros(size, dtype=np.float32)
         self._view_y = np.zeros(size, dtype=np.float32)
@@ -168,6 +169,11 @@ class GlassAwareMapper:
         return self._hit_mask.reshape(self.spec.shape)
 
     @property
+    def hit_dirs(self) -> npt.NDArray[np.uint64]:
+        """Per cell, the sectors of the directions its direct echoes came from (`directions.py`)."""
+        return self._hit_dirs.reshape(self.spec.shape)
+
+    @property
     def ghosts(self) -> npt.NDArray[np.int32]:
         return self._ghosts.reshape(self.spec.shape)
 
@@ -187,6 +193,7 @@ class GlassAwareMapper:
         out.update(
             hits=self.hits.copy(),
             hit_mask=self.hit_mask.copy(),
+            hit_dirs=self.hit_dirs.copy(),
             ghosts=self.ghosts.copy(),
             panes=self.pane_cells.copy(),
             classes=self.classify(),
@@ -245,7 +252,7 @@ class GlassAwareMapper:
             sx, sy, dirx, diry, ranges, rssi, ghost, pane_t, *common,
             self._hits, self._ghosts, self._view_x, self._view_y, self._rsum, self._rcount, self._behind,
             self._pos_x, self._pos_y, self._nearest, self._scan_index, self._last_scan, self._scans,
-            self._hit_mask,
+            self._hit_mask, self._hit_dirs,
         )  # fmt: skip
         if not g.mirror:
             return
@@ -545,7 +552,7 @@ class GlassAwareMapper:
                 g.rssi, g.rssi_margin_decades * g.rssi_counts_per_decade, self._panes, g.surface_min_hits,
                 spec.origin_x, spec.origin_y, spec.resolution, spec.width, spec.height,
                 g.min_pane_distance_m, g.end_gap_m, g.match_tolerance_m, self._behind,
-                self._pos_x, self._pos_y,
+                self._pos_x, self._pos_y, self._hit_mask, self._hit_dirs,
             )  # fmt: skip
 
     def _fmt(self, line: PaneLine, seg: tuple[float, float]) -> str:

@@ -38,6 +38,7 @@ import numpy as np
 import numpy.typing as npt
 
 from glassbot.jit import njit
+from glassbot.mapper.directions import direction_bit
 
 FloatArray = npt.NDArray[np.float64]
 F32Array = npt.NDArray[np.float32]
@@ -629,10 +630,13 @@ def reclassify_cells(  # noqa: PLR0917 (a numba kernel)
     behind: npt.NDArray[np.bool_],
     pos_x: F32Array,
     pos_y: F32Array,
+    sub_mask: npt.NDArray[np.uint16],
+    dir_mask: npt.NDArray[np.uint64],
 ) -> int:
     """Retroactive: move to `ghosts` the echoes of every cell that was seen through a pane (from the
-    mean of its viewpoints) and whose mirror image across it is an observed surface; mark `behind`
-    the cells seen through a pane that stay real (surfaces behind the glass). Returns cells moved."""
+    mean of its viewpoints) and whose mirror image across it is an observed surface, with where they
+    fell and whence (`sub_mask`, `dir_mask`); mark `behind` the cells seen through a pane that stay
+    real (surfaces behind the glass). Returns cells moved."""
     moved = 0
     for c in range(hits.shape[0]):
         h = hits[c]
@@ -680,6 +684,8 @@ def reclassify_cells(  # noqa: PLR0917 (a numba kernel)
             view_y[c] = 0.0
             rsum[c] = 0.0
             rcount[c] = 0
+            sub_mask[c] = 0
+            dir_mask[c] = 0
             moved += 1
             break
     return moved
@@ -714,9 +720,11 @@ def add_echoes(  # noqa: PLR0917 (a numba kernel)
     last_scan: I32Array,
     scans: I32Array,
     sub_mask: npt.NDArray[np.uint16],
+    dir_mask: npt.NDArray[np.uint64],
 ) -> None:
     """Count each echo in its cell: as a ghost, or as a direct hit with its viewpoint, position,
-    RSSI, the nearest range it was seen from and the sub-square it fell in (`sub_mask`), and as
+    RSSI, the nearest range it was seen from, the sub-square it fell in (`sub_mask`) and the sector
+    of its direction (`dir_mask`, glassbot/mapper/directions.py), and as
     `behind` a known pane when the beam went through one first. `scans` counts the scans (numbered
     `scan`) that hit a cell directly: a wall two metres away takes some sixteen beams of one scan."""
     for i in range(ranges.shape[0]):
@@ -735,6 +743,7 @@ def add_echoes(  # noqa: PLR0917 (a numba kernel)
         pos_x[c] += sx + r * dirx[i]
         pos_y[c] += sy + r * diry[i]
         sub_mask[c] |= sub_bit(sx + r * dirx[i], sy + r * diry[i], origin_x, origin_y, res)
+        dir_mask[c] |= direction_bit(dirx[i], diry[i])
         nearest[c] = min(nearest[c], r)
         if last_scan[c] != scan:
             last_scan[c] = scan
@@ -922,11 +931,12 @@ def compile_kernels() -> None:
     add_echoes(
         0.1, 0.1, d, d, f, f, b, pane_t, *grid, i32, i32.copy(), f32, f32.copy(), f32.copy(), i32.copy(),
         cells, f32.copy(), f32.copy(), np.full(w * h, np.inf, dtype=np.float32), 1, i32.copy(), i32.copy(),
-        np.zeros(w * h, dtype=np.uint16),
+        np.zeros(w * h, dtype=np.uint16), np.zeros(w * h, dtype=np.uint64),
     )  # fmt: skip
     reclassify_cells(
         i32, i32.copy(), f32, f32.copy(), f32.copy(), i32.copy(), True, 1.0, panes, 1, *grid,
-        0.1, 0.1, 0.1, cells.copy(), f32.copy(), f32.copy(),
+        0.1, 0.1, 0.1, cells.copy(), f32.copy(), f32.copy(), np.zeros(w * h, dtype=np.uint16),
+        np.zeros(w * h, dtype=np.uint64),
     )  # fmt: skip
     vote_mode(np.zeros((4, 2)), 0.1, 0.1, 0.1, 0.1, np.linspace(-0.1, 0.1, 3), np.linspace(0.0, 0.2, 3))
     line_segments(

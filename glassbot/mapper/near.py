@@ -22,12 +22,43 @@ import math
 import numpy as np
 import numpy.typing as npt
 
+from glassbot.jit import njit
+from glassbot.mapper.directions import direction_bit
 from glassbot.mapper.geometry import IntArray, scan_cells
 from glassbot.mapper.grid import CellClass, GridSpec
+from glassbot.mapper.mirror import sub_bit
 from glassbot.types import LaserScan, Pose2D
 
 # Echoes closer than this to the sensor are the robot itself or dazzle, not an obstacle.
 SELF_RANGE_M = 0.05
+
+
+@njit
+def mark_echoes(  # noqa: PLR0917 (a numba kernel)
+    ranges: npt.NDArray[np.float32],
+    cells: IntArray,
+    angle0: float,
+    increment: float,
+    sx: float,
+    sy: float,
+    origin_x: float,
+    origin_y: float,
+    res: float,
+    sub_mask: npt.NDArray[np.uint16],
+    dir_mask: npt.NDArray[np.uint64],
+) -> None:
+    """For every beam with a cell (`cells[i]` >= 0), the sub-square its echo fell in and the sector of
+    its direction (beam i at `angle0` + i `increment`, from the sensor at (sx, sy))."""
+    for i in range(ranges.shape[0]):
+        c = cells[i]
+        if c < 0:
+            continue
+        a = angle0 + i * increment
+        dx = math.cos(a)
+        dy = math.sin(a)
+        r = ranges[i]
+        sub_mask[c] |= sub_bit(sx + r * dx, sy + r * dy, origin_x, origin_y, res)
+        dir_mask[c] |= direction_bit(dx, dy)
 
 
 class NearRangeObstacles:
@@ -39,6 +70,9 @@ class NearRangeObstacles:
         self.min_hits = min_hits
         self._d_max = math.nextafter(max_range_m, 0.0)  # under, not at: Alg. 1 l.2's D_min is inclusive
         self._hits = np.zeros(spec.width * spec.height, dtype=np.int32)
+        # Where in each cell its close echoes fell, and from which directions (mapper/directions.py).
+        self._sub_mask = np.zeros(spec.width * spec.height, dtype=np.uint16)
+        self._dirs = np.zeros(spec.width * spec.height, dtype=np.uint64)
         self._cells: IntArray = np.full(0, -1, dtype=np.int64)
         self._blocked: IntArray = np.zeros(0, dtype=np.int64)  # flat indices of the cells at min_hits
 
@@ -47,13 +81,31 @@ class NearRangeObstacles:
         return self._hits.reshape(self.spec.shape)
 
     @property
+    def sub_mask(self) -> npt.NDArray[np.uint16]:
+        """Per cell, the sub-squares its close echoes fell in (`mirror.sub_bit`)."""
+        return self._sub_mask.reshape(self.spec.shape)
+
+    @property
+    def dirs(self) -> npt.NDArray[np.uint64]:
+        """Per cell, the sectors of the directions its close echoes came from."""
+        return self._dirs.reshape(self.spec.shape)
+
+    @property
     def blocked(self) -> IntArray:
         """Flat indices of the obstacle cells, in the order they became obstacles."""
         return self._blocked.copy()
 
-    def restore(self, hits: npt.NDArray[np.int32]) -> None:
-        """The echo counts of a saved map (`hits`), its obstacles with them."""
+    def restore(
+        self,
+        hits: npt.NDArray[np.int32],
+        sub_mask: npt.NDArray[np.uint16] | None = None,
+        dirs: npt.NDArray[np.uint64] | None = None,
+    ) -> None:
+        """The echo counts of a saved map (`hits`), its obstacles with them, and where in their cells
+        and whence they came (a save without them: nowhere known, each such cell keeps its square)."""
         self._hits[:] = np.asarray(hits).reshape(-1)
+        self._sub_mask[:] = 0 if sub_mask is None else np.asarray(sub_mask).reshape(-1)
+        self._dirs[:] = 0 if dirs is None else np.asarray(dirs).reshape(-1)
         self._blocked = np.flatnonzero(self._hits >= self.min_hits) if self.min_hits else self._blocked[:0]
 
     def update(self, scan: LaserScan, sensor_pose: Pose2D) -> int:
@@ -63,7 +115,13 @@ class NearRangeObstacles:
         ranges = np.ascontiguousarray(scan.ranges, dtype=np.float32)
         if ranges.shape[0] != self._cells.shape[0]:
             self._cells = np.full(ranges.shape[0], -1, dtype=np.int64)
-        scan_cells(ranges, scan, sensor_pose, SELF_RANGE_M, self._d_max, spec=self.spec, out=self._cells)
+        spec = self.spec
+        scan_cells(ranges, scan, sensor_pose, SELF_RANGE_M, self._d_max, spec=spec, out=self._cells)
+        mark_echoes(
+            ranges, self._cells, float(sensor_pose.theta + scan.angle_min), float(scan.angle_increment),
+            float(sensor_pose.x), float(sensor_pose.y), spec.origin_x, spec.origin_y, spec.resolution,
+            self._sub_mask, self._dirs,
+        )  # fmt: skip
         cells = self._cells[self._cells >= 0]
         if cells.size == 0:
             return 0

@@ -25,8 +25,14 @@ def restore_mapper(
             target[...] = layers[name]
         else:
             missing.append(name)
-    # Where in their cells the echoes fell (saves before it: none, the planner takes whole squares).
-    mask = layers.get("hit_mask")
-    if mask is not None and mask.shape == mapper.spec.shape:
-        mapper.hit_mask[...] = mask
+    # Where in their cells the echoes fell and from which directions (saves before them: nowhere
+    # known, the planner takes whole squares).
+    located: tuple[tuple[str, npt.NDArray[Any]], ...] = (
+        ("hit_mask", mapper.hit_mask),
+        ("hit_dirs", mapper.hit_dirs),
+    )
+    for name, where in located:
+        saved = layers.get(name)
+        if saved is not None and saved.shape == mapper.spec.shape:
+            where[...] = saved
     return missing
