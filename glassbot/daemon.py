@@ -74,6 +74,7 @@ def warm_up(cfg: Config) -> None:
         m.classify(out=classes)
         loc.update_map(scan, pose, m, classes)
     loc.warm_up(scan, classes)  # the wide and the global searches
+    mapper.NearRangeObstacles(grid, cfg.mapper.d_min_m, 1).update(scan, Pose2D(0.0, 0.0, 0.0))  # its kernels
     m.layers()  # what a map save snapshots (the paper mapper's classes among them)
     for surfaces in (None, CellSurfaces.unknown(grid.width * grid.height)):
         p = planner.plan(
