@@ -36,11 +36,12 @@ Count = Annotated[int, msgspec.Meta(ge=0)]
 # and CELL_0 epoch int64, seen), the close-range layer (hits int32, sub-squares uint16, directions
 # uint64) and the classes (36); the glass-aware mapper's own (direct and ghost echoes, scans,
 # viewpoint, echo position, RSSI, nearest range, sub-squares, directions, flags: about 60) and its
-# bigger snapshot; the matcher's echo statistics, coarse field and targets (27) and their copy in a
-# save (22); a replan's padded copies, costs and queue; and the snapshot a map save copies and
-# compresses. Measured with tracemalloc by tests/test_config.py (217 with the glass-aware mapper;
-# 177 before the echoes' directions were kept), which fails when the daemon outgrows it.
-GRID_BYTES_PER_CELL = 232
+# snapshot, which a save keeps whole; the matcher's echo statistics, coarse field and targets (27)
+# and their copy in a save (22); a replan's padded copies, costs and queue; and the snapshot a map
+# save copies and compresses. Measured with tracemalloc by tests/test_config.py (266 with the
+# glass-aware mapper; 177 before the echoes' directions and statistics were saved), which fails when
+# the daemon outgrows it.
+GRID_BYTES_PER_CELL = 288
 MIB = 1024 * 1024
 
 

@@ -8,19 +8,24 @@ cells the world's surfaces pass through blocked, as a mapper marks them.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from glassbot.config import PlannerConfig, RobotConfig
+from glassbot.config import Config, PlannerConfig, RobotConfig
+from glassbot.mapper.geometry import sensor_pose
 from glassbot.mapper.grid import CellClass, GridSpec
+from glassbot.mapper.mapset import load_map, save_map
 from glassbot.mapper.mirror import sub_bit
+from glassbot.mapping_pipeline import MapPipeline
 from glassbot.planner import LETHAL, Unreachable, plan
 from glassbot.planner import surfaces as sf
 from glassbot.planner.costs import inflation_costs, surface_costs_padded
 from glassbot.planner.surfaces import CellSurfaces
+from glassbot.sim.laser import LMS100_ANGLE_INCREMENT, LMS100_ANGLE_MIN, LaserModel
 from glassbot.sim.world import World
-from glassbot.types import Pose2D
+from glassbot.types import LaserScan, Odometry, Pose2D
 
 ROBOT = RobotConfig()
 COST = PlannerConfig()
@@ -178,17 +183,9 @@ def test_a_pane_cell_lies_on_its_pane_and_a_corner_of_two_panes_keeps_its_square
     assert s.mask[on_pane] == 0 and s.mask[corner] == 0
 
 
-def test_a_jamb_passed_close_keeps_where_its_echoes_fell_and_a_pane_passed_close_its_squares() -> None:
-    # The robot drives along y = 0.6 past a 5 cm jamb at (2.0, 1.0) and along a clean pane on y = 0.2,
-    # both within D_min. The jamb echoes from every direction the robot passed it and keeps the
-    # sub-squares of its echoes, so a doorway beside it stays as wide as it is; the pane echoes only
-    # near its normal, may go on unseen beyond where it echoed, and keeps its squares.
-    from glassbot.config import Config
-    from glassbot.mapper.geometry import sensor_pose
-    from glassbot.mapping_pipeline import MapPipeline
-    from glassbot.sim.laser import LMS100_ANGLE_INCREMENT, LMS100_ANGLE_MIN, LaserModel
-    from glassbot.types import LaserScan, Odometry
-
+def jamb_and_pane() -> tuple[MapPipeline, GridSpec]:
+    """The robot driven along y = 0.6 past a 5 cm jamb at (2.0, 1.0) and along a clean pane on y = 0.2,
+    both within D_min, mapped by the daemon's pipeline from the simulated LMS100 (ranges and RSSI)."""
     w = World.from_mapping(
         {
             "version": 1,
@@ -208,6 +205,14 @@ def test_a_jamb_passed_close_keeps_where_its_echoes_fell_and_a_pane_passed_close
         p.add_odometry(1, Odometry(robot, 0.25, 0.0, i * 0.04))
         r = laser.scan(w, sensor_pose(robot, cfg.lidar.mount))
         p.update(LaserScan(r.ranges, LMS100_ANGLE_MIN, LMS100_ANGLE_INCREMENT, i * 0.04, r.rssi))
+    return p, grid
+
+
+def test_a_jamb_passed_close_keeps_where_its_echoes_fell_and_a_pane_passed_close_its_squares() -> None:
+    # The jamb echoes from every direction the robot passed it and keeps the sub-squares of its
+    # echoes, so a doorway beside it stays as wide as it is; the pane echoes only near its normal,
+    # may go on unseen beyond where it echoed, and keeps its squares.
+    p, grid = jamb_and_pane()
     near = {int(k) for k in p.near.blocked}
     jamb = grid.width * grid.world_to_cell(2.0, 0.975)[0] + grid.world_to_cell(2.0, 0.975)[1]
     pane = [grid.width * r + c for r, c in (grid.world_to_cell(x, 0.2) for x in np.arange(1.5, 2.9, 0.15))]
@@ -216,3 +221,17 @@ def test_a_jamb_passed_close_keeps_where_its_echoes_fell_and_a_pane_passed_close
     assert surfaces is not None
     assert surfaces.mask[jamb] != 0 and surfaces.mask[jamb] != 0xFFFF
     assert all(surfaces.mask[k] == 0 for k in near.intersection(pane))
+
+
+def test_a_daemon_restarted_on_the_saved_map_knows_where_its_obstacles_lie_as_before(tmp_path: Path) -> None:
+    # Where in their cells the obstacles lie, and which of them are specular (RSSI), survive a map
+    # save: a restart on it plans the jamb as the live daemon did, not as whole squares.
+    p, grid = jamb_and_pane()
+    classes, layers = p.snapshot()
+    save_map(tmp_path / "floor", grid, classes, layers, False)
+    restarted = MapPipeline(Config(), grid)
+    restarted.resume(load_map(tmp_path / "floor.yaml"), None)
+    blocked = np.zeros(grid.shape, dtype=np.bool_)
+    live, back = p.surfaces(blocked, MARGIN), restarted.surfaces(blocked, MARGIN)
+    assert live is not None and back is not None
+    assert np.count_nonzero(live.mask) > 20 and np.array_equal(back.mask, live.mask)

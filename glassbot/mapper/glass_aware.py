@@ -188,16 +188,34 @@ class GlassAwareMapper:
         inferred: npt.NDArray[np.bool_] = self._pane_cells & (self._hits == 0)
         return inferred.reshape(self.spec.shape)
 
+    def echo_statistics(self) -> dict[str, npt.NDArray[Any]]:
+        """The direct echoes' statistics beside their counts, as [row, col] views: where in each cell
+        they fell and whence, the sums of their viewpoints, positions and RSSI, the nearest range they
+        came from and the scans that saw the cell. A saved map keeps them, so that a restart reads its
+        cells as the mapper that saved them did: which are specular, where a mirror image's source lies."""
+        shape = self.spec.shape
+        return {
+            "hit_mask": self._hit_mask.reshape(shape),
+            "hit_dirs": self._hit_dirs.reshape(shape),
+            "hit_view_x": self._view_x.reshape(shape),
+            "hit_view_y": self._view_y.reshape(shape),
+            "hit_x_sum": self._pos_x.reshape(shape),
+            "hit_y_sum": self._pos_y.reshape(shape),
+            "hit_rssi_sum": self._rsum.reshape(shape),
+            "hit_rssi_count": self._rcount.reshape(shape),
+            "hit_nearest": self._nearest.reshape(shape),
+            "hit_scans": self._scans.reshape(shape),
+        }
+
     def layers(self) -> dict[str, npt.NDArray[Any]]:
         out = self.paper.layers()
         out.update(
             hits=self.hits.copy(),
-            hit_mask=self.hit_mask.copy(),
-            hit_dirs=self.hit_dirs.copy(),
             ghosts=self.ghosts.copy(),
             panes=self.pane_cells.copy(),
             classes=self.classify(),
         )
+        out.update((name, a.copy()) for name, a in self.echo_statistics().items())
         return out
 
     def panes(self) -> list[Segment]:

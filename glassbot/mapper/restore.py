@@ -25,13 +25,9 @@ def restore_mapper(
             target[...] = layers[name]
         else:
             missing.append(name)
-    # Where in their cells the echoes fell and from which directions (saves before them: nowhere
-    # known, the planner takes whole squares).
-    located: tuple[tuple[str, npt.NDArray[Any]], ...] = (
-        ("hit_mask", mapper.hit_mask),
-        ("hit_dirs", mapper.hit_dirs),
-    )
-    for name, where in located:
+    # The echoes' statistics (saves before them lack some: nowhere in their cells known, the planner
+    # takes whole squares; no RSSI, every cell counts as specular, as with a device that sends none).
+    for name, where in mapper.echo_statistics().items():
         saved = layers.get(name)
         if saved is not None and saved.shape == mapper.spec.shape:
             where[...] = saved
