@@ -175,25 +175,22 @@ def first_echo(  # noqa: PLR0917 (a numba kernel)
     ray meets the wall itself; what lies in that corner is free, and a mirror image there is no match."""
     step = 0.5 * res
     fine = res / (2 * SUB)
-    s = skip
-    while s <= max_len:
-        c = cell_at(hx + s * dx, hy + s * dy, origin_x, origin_y, res, width, height)
-        if c < 0 or surface[c] < surface_min:
-            s += step
-            continue
+    grid = (origin_x, origin_y, res, width, height)
+    s, _ = first_surface(hx, hy, dx, dy, skip, max_len, surface, surface_min, *grid)
+    while s >= 0.0:
         # A surface cell, entered at most a coarse step ago: walk it, and what follows it, finely.
         f = max(skip, s - step)
         while f <= max_len:
             x = hx + f * dx
             y = hy + f * dy
-            k = cell_at(x, y, origin_x, origin_y, res, width, height)
+            k = cell_at(x, y, *grid)
             if k >= 0 and surface[k] >= surface_min:
                 if sub_mask[k] & sub_bit(x, y, origin_x, origin_y, res):
                     return f, k
             elif f > s:
                 break
             f += fine
-        s = f
+        s, _ = first_surface(hx, hy, dx, dy, f, max_len, surface, surface_min, *grid)
     return -1.0, -1
 
 
