@@ -186,9 +186,7 @@ class MapPipeline:
     def snapshot(self) -> tuple[npt.NDArray[np.int8], dict[str, npt.NDArray[Any]]]:
         """Copies of the classes and of every layer worth saving (the map files' content)."""
         layers = {name: np.array(layer, copy=True) for name, layer in self.mapper.layers().items()}
-        layers["near_hits"] = self.near.hits.copy()
-        layers["near_mask"] = self.near.sub_mask.copy()
-        layers["near_dirs"] = self.near.dirs.copy()
+        layers.update(self.near.layers())
         layers.update(self.localizer.layers())
         return self.classes.copy(), layers
 

@@ -49,10 +49,7 @@ def resume(
     classes computed from them into `classes`, and the search for the robot's pose begun; returns the
     saved map's obstacle cells (flat indices), to be marked in the classes after every update."""
     missing = restore_mapper(mapper, saved.layers)
-    layers, shape = saved.layers, saved.grid.shape
-    if "near_hits" in layers and layers["near_hits"].shape == shape:
-        where = {k: layers[k] for k in ("near_mask", "near_dirs") if k in layers and layers[k].shape == shape}
-        near.restore(layers["near_hits"], where.get("near_mask"), where.get("near_dirs"))
+    near.restore(saved.layers)
     prior = np.flatnonzero(saved.classes.reshape(-1) == CellClass.OBSTACLE)
     mapper.classify(out=classes)
     mark(classes, prior)

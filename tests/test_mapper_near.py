@@ -76,9 +76,9 @@ def test_a_restored_layer_knows_where_and_whence_its_echoes_came_and_an_old_save
     assert near.sub_mask[near.hits > 0].all() and near.dirs[near.hits > 0].all()
     assert not near.sub_mask[near.hits == 0].any() and not near.dirs[near.hits == 0].any()
     back = NearRangeObstacles(SPEC, D_MIN, min_hits=3)
-    back.restore(near.hits, near.sub_mask, near.dirs)
+    back.restore(near.layers())
     assert np.array_equal(back.blocked, np.sort(near.blocked))
     assert np.array_equal(back.sub_mask, near.sub_mask) and np.array_equal(back.dirs, near.dirs)
     older = NearRangeObstacles(SPEC, D_MIN, min_hits=3)
-    older.restore(near.hits)  # a save from before the layers: each cell keeps its square
+    older.restore({"near_hits": near.hits})  # a save from before the layers: each cell keeps its square
     assert older.blocked.size == near.blocked.size and not older.sub_mask.any() and not older.dirs.any()

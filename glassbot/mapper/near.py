@@ -18,6 +18,8 @@ the cell may be glass (the paper's assumption 3, a static world).
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -95,17 +97,26 @@ class NearRangeObstacles:
         """Flat indices of the obstacle cells, in the order they became obstacles."""
         return self._blocked.copy()
 
-    def restore(
-        self,
-        hits: npt.NDArray[np.int32],
-        sub_mask: npt.NDArray[np.uint16] | None = None,
-        dirs: npt.NDArray[np.uint64] | None = None,
-    ) -> None:
-        """The echo counts of a saved map (`hits`), its obstacles with them, and where in their cells
-        and whence they came (a save without them: nowhere known, each such cell keeps its square)."""
-        self._hits[:] = np.asarray(hits).reshape(-1)
-        self._sub_mask[:] = 0 if sub_mask is None else np.asarray(sub_mask).reshape(-1)
-        self._dirs[:] = 0 if dirs is None else np.asarray(dirs).reshape(-1)
+    def layers(self) -> dict[str, npt.NDArray[Any]]:
+        """What a saved map keeps of this layer, [row, col] copies: the echo counts, and where in
+        their cells and whence the echoes came."""
+        return {
+            "near_hits": self.hits.copy(),
+            "near_mask": self.sub_mask.copy(),
+            "near_dirs": self.dirs.copy(),
+        }
+
+    def restore(self, layers: Mapping[str, npt.NDArray[Any]]) -> None:
+        """A saved map's `layers()`, its obstacles with them. A save without the layer changes
+        nothing; one without where and whence its echoes came knows neither (each cell keeps its
+        square)."""
+        shape = self.spec.shape
+        saved = {k: a for k, a in layers.items() if k.startswith("near_") and np.shape(a) == shape}
+        if "near_hits" not in saved:
+            return
+        self._hits[:] = np.asarray(saved["near_hits"]).reshape(-1)
+        self._sub_mask[:] = np.asarray(saved["near_mask"]).reshape(-1) if "near_mask" in saved else 0
+        self._dirs[:] = np.asarray(saved["near_dirs"]).reshape(-1) if "near_dirs" in saved else 0
         self._blocked = np.flatnonzero(self._hits >= self.min_hits) if self.min_hits else self._blocked[:0]
 
     def update(self, scan: LaserScan, sensor_pose: Pose2D) -> int:
