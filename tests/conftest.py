@@ -4,6 +4,7 @@ go to stderr as the CLI sends them."""
 from __future__ import annotations
 
 import asyncio
+import gc
 import logging
 import sys
 from collections.abc import Iterator
@@ -35,6 +36,17 @@ def _compiled_kernels() -> None:
 
     warm_up(Config())
     compile_kernels()
+
+
+@pytest.fixture(autouse=True)
+def _earlier_tests_objects_frozen() -> None:
+    """What the tests before this one left (pytest's reports, numba's compiled kernels, garbage) is
+    collected and then frozen, out of every later collection. Otherwise a full collection inside a
+    test walks a worker's whole history: measured 110-180 ms of one core with 220,000 objects late in
+    the suite, and over 0.5 s on a loaded 2-core machine, which `_fail_on_blocked_loop` then blamed on
+    whatever callback happened to allocate (a control connection's first step, twice)."""
+    gc.collect()
+    gc.freeze()
 
 
 @pytest.fixture(autouse=True)
