@@ -253,3 +253,24 @@ def test_the_ghosts_of_a_wall_met_at_a_slant_are_ghosts_where_its_cells_begin_be
     assert m._ghosts.reshape(spec.shape)[ghost_row].sum() > 2000
     assert m.hits[ghost_row].sum() <= 0.02 * m._ghosts.reshape(spec.shape)[ghost_row].sum()
     assert not (m.classify()[ghost_row] == CellClass.OBSTACLE).any()
+
+
+def test_a_lines_bins_seen_through_a_pane_are_unjudged_and_the_rest_kept() -> None:
+    """A line y = 2 judged from (0, 0), and a pane found since on x = 1 (y 0..3): the line's bins
+    beyond x = 1 were judged on what came through the glass (`GlassAwareMapper._forget_behind`)."""
+    res, a_min, n = 0.5, -4.0, 16
+    x = -(a_min + (np.arange(n) + 0.5) * res)  # the bins' centres, along (-1, 0) on n = (0, 1), ρ = 2
+    judged = np.arange(n) != 2  # one bin not judged yet: it keeps its evidence
+    state = judged.astype(np.int8)
+    counts = np.ones((mirror.N_VERDICTS, n), np.float32)
+    line = (0.0, 1.0, 2.0, a_min, res, 0.0, 0.0)  # n, ρ, a_min, bin size; the view
+    pane = (1.0, 0.0, 1.0)  # x = 1, along (0, 1)
+    hidden = mirror.unjudge_seen_through(state, counts, *line, *pane, np.array([[0.0, 3.0]]))
+    unjudged = (x > 1.0) & judged
+    assert hidden == unjudged.sum() == 5
+    assert (state == np.where(unjudged, 0, judged)).all()
+    assert (counts == np.where(unjudged, 0.0, 1.0)).all()
+    # A pane that ends below where those sight lines cross x = 1 hides nothing.
+    state[:] = 1
+    assert mirror.unjudge_seen_through(state, counts, *line, *pane, np.array([[-3.0, 0.0]])) == 0
+    assert (state == 1).all()

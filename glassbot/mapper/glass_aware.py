@@ -393,28 +393,15 @@ class GlassAwareMapper:
         """Unjudge the bins of `other` that its viewpoints saw through `pane`: that evidence came
         through the glass (ghosts read as surfaces), and beams through a known pane no longer count."""
         b = other.view_box
-        if b[2] < b[0] or other.state.shape[0] == 0:
-            return
-        vx, vy = 0.5 * (b[0] + b[2]), 0.5 * (b[1] + b[3])
-        judged = np.flatnonzero(other.state != 0)
-        if judged.size == 0:
+        if b[2] < b[0] or other.state.shape[0] == 0 or not pane.segments:
             return
         nx, ny = other.normal
-        a = other.a_min + (judged + 0.5) * self.spec.resolution
-        bx, by = other.rho * nx - a * ny, other.rho * ny + a * nx
         pnx, pny = pane.normal
-        ux, uy = -pny, pnx
-        d0 = vx * pnx + vy * pny - pane.rho  # the viewpoint's side of the pane's line
-        d1 = bx * pnx + by * pny - pane.rho
-        crosses = d0 * d1 < 0.0
-        f = np.divide(d0, d0 - d1, out=np.zeros_like(d1), where=crosses)
-        along = (vx + f * (bx - vx)) * ux + (vy + f * (by - vy)) * uy
-        through = np.zeros_like(crosses)
-        for a0, a1 in pane.segments:
-            through |= crosses & (along >= a0) & (along <= a1)
-        hidden = judged[through]
-        other.state[hidden] = 0
-        other.counts[:, hidden] = 0.0
+        view_x, view_y = 0.5 * (b[0] + b[2]), 0.5 * (b[1] + b[3])
+        mirror.unjudge_seen_through(
+            other.state, other.counts, nx, ny, other.rho, other.a_min, self.spec.resolution,
+            view_x, view_y, pnx, pny, pane.rho, np.array(pane.segments).reshape(-1, 2),
+        )  # fmt: skip
 
     def _matched(self, line: PaneLine, a0: float, a1: float) -> float:
         res = self.spec.resolution

@@ -898,6 +898,48 @@ def _frame_end(
     return b
 
 
+@njit
+def unjudge_seen_through(  # noqa: PLR0917 (a numba kernel)
+    state: npt.NDArray[np.int8],
+    counts: F32Array,
+    nx: float,
+    ny: float,
+    rho: float,
+    a_min: float,
+    res: float,
+    vx: float,
+    vy: float,
+    pnx: float,
+    pny: float,
+    prho: float,
+    segments: FloatArray,
+) -> int:
+    """Unjudge the bins of a line (n·p = ρ, bins of `res` from `a_min`) that the view (vx, vy) sees
+    through a pane (its line n_p·p = ρ_p, its `segments` a0..a1 along it): their state and counts
+    back to 0. Returns how many."""
+    ux, uy = -pny, pnx
+    d0 = vx * pnx + vy * pny - prho  # the viewpoint's side of the pane's line
+    hidden = 0
+    for b in range(state.shape[0]):
+        if state[b] == 0:
+            continue
+        a = a_min + (b + 0.5) * res
+        bx = rho * nx - a * ny
+        by = rho * ny + a * nx
+        d1 = bx * pnx + by * pny - prho
+        if not d0 * d1 < 0.0:
+            continue
+        f = d0 / (d0 - d1)
+        along = (vx + f * (bx - vx)) * ux + (vy + f * (by - vy)) * uy
+        for k in range(segments.shape[0]):
+            if segments[k, 0] <= along <= segments[k, 1]:
+                state[b] = 0
+                counts[:, b] = 0.0
+                hidden += 1
+                break
+    return hidden
+
+
 def compile_kernels() -> None:
     """Run every kernel once on a tiny grid, so that none compiles inside the daemon's loop (numba
     compiles on first call; the disk cache makes later runs quick)."""
@@ -939,4 +981,8 @@ def compile_kernels() -> None:
     line_segments(
         np.zeros((N_VERDICTS, 20), np.float32), np.zeros(20, np.int8), False, 0.0, 1.0, 0.3, -1.0, i32, 1,
         *grid, 6.0, 0.5, 4, 60.0, 2, 2, np.zeros((20, 2)),
+    )  # fmt: skip
+    unjudge_seen_through(
+        np.ones(20, np.int8), np.zeros((N_VERDICTS, 20), np.float32), 0.0, 1.0, 0.3, -1.0, 0.1, 0.0, 0.0,
+        1.0, 0.0, 0.5, np.array([[-1.0, 1.0]]),
     )  # fmt: skip
