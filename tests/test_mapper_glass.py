@@ -274,3 +274,40 @@ def test_a_lines_bins_seen_through_a_pane_are_unjudged_and_the_rest_kept() -> No
     state[:] = 1
     assert mirror.unjudge_seen_through(state, counts, *line, *pane, np.array([[-3.0, 0.0]])) == 0
     assert (state == 1).all()
+
+
+def test_a_source_the_mapper_doubts_predicts_no_miss() -> None:
+    """A beam crosses the line y = 1 at 60° and echoes 1.5 m past it; the reflected ray meets a mapped
+    surface 0.6 m from the line, whose ghost would have come first: a miss, unless the mapper doubts
+    that surface (its echoes as weak as a mirror image's)."""
+    spec = GridSpec(0.15, 40, 40, -3.0, -3.0)
+    size = spec.width * spec.height
+    d = np.array([math.cos(math.radians(60.0))]), np.array([math.sin(math.radians(60.0))])
+    t = 1.0 / d[1][0]
+    hx, hy = t * d[0][0], 1.0
+    qx, qy = hx + 0.6 * d[0][0], hy - 0.6 * d[1][0]  # along the reflected ray
+    row, col = spec.world_to_cell(qx, qy)
+    c = row * spec.width + col
+    hits = np.zeros(size, np.int32)
+    hits[c] = 10
+    pos_x, pos_y = np.zeros(size, np.float32), np.zeros(size, np.float32)
+    pos_x[c], pos_y[c] = 10 * qx, 10 * qy
+    g = MapperConfig().glass
+    grid = (spec.origin_x, spec.origin_y, spec.resolution, spec.width, spec.height)
+
+    def misses(doubted: np.ndarray) -> float:
+        counts = np.zeros((mirror.N_VERDICTS, 40), np.float32)
+        mirror.verify_line(
+            0.0, 0.0, *d, np.array([t + 1.5]), np.array([np.nan]), 0.0, 1.0, 1.0, -3.0, hits, 1, hits,
+            pos_x, pos_y, np.zeros(size, np.float32), np.zeros(size, np.int32), False, 0.0, *grid,
+            g.min_pane_distance_m, g.end_gap_m, g.match_tolerance_m, 20.0, 8.0, np.array([np.inf]),
+            np.array([-1], np.int32), np.zeros(1, np.bool_), np.zeros(1, np.bool_), 0, False,
+            np.array([-1], np.int32), counts, doubted,
+        )  # fmt: skip
+        return float(counts[mirror.V_MISS].sum())
+
+    trusted = np.zeros(size, np.bool_)
+    assert misses(trusted) == 1.0
+    doubted = trusted.copy()
+    doubted[c] = True
+    assert misses(doubted) == 0.0

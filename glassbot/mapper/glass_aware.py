@@ -143,6 +143,8 @@ class GlassAwareMapper:
         self._next_ident = 0
         self._reference: float | None = None  # the typical normalised RSSI of a surface
         self._reference_scan = -REFERENCE_EVERY  # the scan index of the last refresh
+        self._doubted: npt.NDArray[np.bool_] | None = None  # _doubted_sources, flat
+        self._doubted_scan = -REFERENCE_EVERY
         self._moved_scans = 0
         self._round = 0
         self._panes = np.zeros((0, 6), dtype=np.float64)
@@ -279,6 +281,7 @@ class GlassAwareMapper:
             return
         self._moved_scans += 1
         claimed = np.full(n, -1, dtype=np.int32)
+        doubted = self._doubted_sources()
         for line in sorted(self.lines, key=lambda line: not line.confirmed):  # the confirmed claim first
             nx, ny = line.normal
             matched = mirror.verify_line(
@@ -287,6 +290,7 @@ class GlassAwareMapper:
                 use_rssi, margin, *common,
                 g.min_pane_distance_m, g.end_gap_m, tol, cfg.d_max_m, g.no_echo_reach_m,
                 pane_t, pane_owner, ghost, too_near, line.ident, line.confirmed, claimed, line.counts,
+                doubted,
             )  # fmt: skip
             if matched >= MATCHES_PER_VIEW:
                 line.seen_from(sx, sy)
@@ -629,6 +633,14 @@ class GlassAwareMapper:
             if np.count_nonzero(solid) >= REFERENCE_MIN_CELLS:
                 self._reference = float(np.percentile(mean[solid], REFERENCE_PERCENTILE))
         return self._reference
+
+    def _doubted_sources(self) -> npt.NDArray[np.bool_]:
+        """Flat: the cells `_suspected` holds for mirror images, as of the last REFERENCE_EVERY scans
+        (a map-wide pass, too dear for every scan; the verdicts change slowly)."""
+        if self._doubted is None or self._scan_index - self._doubted_scan >= REFERENCE_EVERY:
+            self._doubted_scan = self._scan_index
+            self._doubted = self._suspected().reshape(-1)
+        return self._doubted
 
     def _suspected(self) -> npt.NDArray[np.bool_]:
         """Cells whose echoes' RSSI (normalised to 1 m) lies `suspect_rssi_decades` below the map's

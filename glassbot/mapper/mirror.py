@@ -411,6 +411,7 @@ def verify_line(  # noqa: PLR0917 (a numba kernel)
     claims: bool,
     claimed: I32Array,
     counts: F32Array,
+    doubted: npt.NDArray[np.bool_],
 ) -> int:
     """Each beam's verdict on a pane on the line n·p = ρ where it crosses it, into `counts[verdict,
     bin]` (bins of one cell along u = (−n_y, n_x), from `a_min`). A beam that went through another
@@ -420,7 +421,10 @@ def verify_line(  # noqa: PLR0917 (a numba kernel)
     A beam whose echo another line already matched as its ghost (`claimed`, by a confirmed line, run
     first) is left out too: one echo is one mirror image, and a confirmed line still growing its panes
     explains it better than a line through the glass's corner whose mirror maps the same ghosts onto
-    other walls. With `claims`, this line's matches claim their beams. Returns this scan's matches."""
+    other walls. With `claims`, this line's matches claim their beams. A source the mapper doubts
+    (`doubted`: its echoes as weak as a mirror image's) predicts no miss: a row of ghosts, or a pane
+    seen through its faint echo, casts no ghost of its own, and the misses predicted from them eroded
+    a found pane the robot saw from across the room. Returns this scan's matches."""
     n_bins = counts.shape[1]
     matches = 0
     ux = -ny
@@ -474,7 +478,8 @@ def verify_line(  # noqa: PLR0917 (a numba kernel)
             continue  # its own mirror image wherever the line lies: no verdict on where
         m = (px - hx) * mx + (py - hy) * my  # to the surface itself, not to where the ray enters its cell
         if not echo:
-            counts[V_MISS, b] += 1.0
+            if not doubted[c]:
+                counts[V_MISS, b] += 1.0
         elif abs(t + m - r) <= tol:
             if is_weaker(rssi[i], c, rsum, rcount, rssi_margin, use_rssi) == 0:
                 counts[V_STRONG, b] += 1.0
@@ -483,7 +488,7 @@ def verify_line(  # noqa: PLR0917 (a numba kernel)
                 matches += 1
                 if claims:
                     claimed[i] = owner
-        elif t + m < r - tol:
+        elif t + m < r - tol and not doubted[c]:
             counts[V_MISS, b] += 1.0
     return matches
 
@@ -961,7 +966,7 @@ def compile_kernels() -> None:
     verify_line(
         0.1, 0.1, d, d, d, f, 0.0, 1.0, 0.3, -1.0, i32, 1, i32, f32, f32, f32, i32, True, 1.0, *grid,
         0.1, 0.1, 0.1, 5.0, 5.0, pane_t, owner, b, b, 0, True, owner.copy(),
-        np.zeros((N_VERDICTS, 20), np.float32),
+        np.zeros((N_VERDICTS, 20), np.float32), cells,
     )  # fmt: skip
     explain_beams(
         0.1, 0.1, d, d, d, f, panes, i32, 1, i32, f32, f32, f32, i32, True, 1.0, *grid,
