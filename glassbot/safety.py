@@ -123,19 +123,13 @@ def mapped_obstacle_ahead(
     reach: float = math.inf,
     surfaces: Callable[[npt.NDArray[np.int64]], CellSurfaces | None] | None = None,
 ) -> bool:
-    """An OBSTACLE cell of the map inside the stopping box, ahead of the robot's front (glass the
-    laser no longer sees). With `surfaces` (where in given flat cells their obstacles lie:
-    glassbot/planner/surfaces.py), a cell whose obstacle is known to lie outside the box does not
-    count: the planner passes a doorway as near its jambs.
-
-    Beside the robot's body (behind its front) nothing counts: driving straight on, the body never
-    sweeps what lies beside it, and what the map puts inside it is the map's doubt (a cell known only
-    as a square), not contact, which the bumpers report. Counted there, the square of a wall beside a
-    robot that stood close to it held the robot until the way was refused (RefusedWay)."""
+    """An OBSTACLE cell of the map inside the stopping box (glass the laser no longer sees). With
+    `surfaces` (where in given flat cells their obstacles lie: glassbot/planner/surfaces.py), a cell
+    whose obstacle is known to lie outside the box does not count: the planner passes a doorway as
+    near its jambs."""
     if v <= 0.0:
         return False
-    front = robot.front_m
-    rows, cols = box_cells(cfg, grid, pose, v, robot=robot, reach=reach, beyond_m=front)
+    rows, cols = box_cells(cfg, grid, pose, v, robot=robot, reach=reach)
     hit = classes[rows, cols] == CellClass.OBSTACLE
     if not hit.any():
         return False
@@ -155,13 +149,13 @@ def mapped_obstacle_ahead(
     for k in cells:
         if np.isfinite(where.x0[k]):  # a pane's piece
             a, b = local(where.x0[k], where.y0[k]), local(where.x1[k], where.y1[k])
-            if _segment_meets_box(a, b, (front, depth), half, PANE_RADIUS_M + where.margin):
+            if _segment_meets_box(a, b, depth, half, PANE_RADIUS_M + where.margin):
                 return True
         elif where.mask[k]:  # the sub-squares its echoes fell in
             for x0, y0, x1, y1 in where.sub_squares(grid, int(k)):
                 centre = local(0.5 * (x0 + x1), 0.5 * (y0 + y1))
                 slack = 0.5 * math.hypot(x1 - x0, y1 - y0) + where.margin
-                if _segment_meets_box(centre, centre, (front, depth), half, slack):
+                if _segment_meets_box(centre, centre, depth, half, slack):
                     return True
         else:
             return True  # anywhere in its square
@@ -191,15 +185,14 @@ def box_cells(
 
 
 def _segment_meets_box(
-    a: tuple[float, float], b: tuple[float, float], span: tuple[float, float], half: float, radius: float
+    a: tuple[float, float], b: tuple[float, float], depth: float, half: float, radius: float
 ) -> bool:
-    """Whether the segment a-b comes within `radius` of the box [x0, x1] × [-half, half] (`span` x0, x1)."""
-    x0, x1 = span
+    """Whether the segment a-b comes within `radius` of the box [0, depth] × [-half, half]."""
     n = max(2, math.ceil(math.hypot(b[0] - a[0], b[1] - a[1]) / 0.005) + 1)
     for t in np.linspace(0.0, 1.0, n):
         x = a[0] + t * (b[0] - a[0])
         y = a[1] + t * (b[1] - a[1])
-        dx = max(x0 - x, 0.0, x - x1)
+        dx = max(0.0 - x, 0.0, x - depth)
         dy = max(-half - y, 0.0, y - half)
         if math.hypot(dx, dy) <= radius:
             return True

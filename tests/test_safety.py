@@ -146,19 +146,3 @@ def test_a_cell_whose_echoes_lie_beside_the_box_does_not_hold_the_robot() -> Non
     assert safety.mapped_obstacle_ahead(CFG, classes, grid, pose, v, robot=P3DX, surfaces=where(0b1111))
     # Unknown where in the cell: the whole square counts, as without surfaces.
     assert safety.mapped_obstacle_ahead(CFG, classes, grid, pose, v, robot=P3DX, surfaces=where(0))
-
-
-def test_what_the_map_puts_beside_the_robots_body_does_not_hold_it() -> None:
-    # A square known only as a whole (no sub-squares), spanning y 0.15-0.30: its inner edge is inside
-    # the robot's 0.19 m half width. Beside the body (x 0-0.15, behind the 0.21 m front) driving on
-    # never sweeps it; ahead of the front (x 0.30-0.45) it is in the way.
-    grid = GridSpec(0.15, 40, 40, -3.0, -3.0)
-    classes = np.full(grid.shape, CellClass.FREE, dtype=np.int8)
-    unknown = lambda cells: CellSurfaces.unknown(grid.width * grid.height)  # noqa: E731
-    beside = grid.world_to_cell(0.05, 0.25)
-    classes[beside] = CellClass.OBSTACLE
-    here = Pose2D(0, 0, 0)
-    for where in (None, unknown):
-        assert not safety.mapped_obstacle_ahead(CFG, classes, grid, here, 0.1, robot=P3DX, surfaces=where)
-    # A step on, the same square is ahead of the front.
-    assert safety.mapped_obstacle_ahead(CFG, classes, grid, Pose2D(-0.3, 0, 0), 0.1, robot=P3DX)
