@@ -21,7 +21,10 @@ REGIMES = {
 }
 
 
-def one(job: tuple[str, int, int, str]) -> tuple[str, int, int, str, dict[str, float], dict[str, float]]:
+MAPS = ("glass_aware", "planner_map")  # the glass-aware mapper's map; with the close-range layer
+
+
+def one(job: tuple[str, int, int, str]) -> tuple[str, int, int, str, dict[str, dict[str, float]]]:
     import logging
 
     import structlog
@@ -37,9 +40,25 @@ def one(job: tuple[str, int, int, str]) -> tuple[str, int, int, str, dict[str, f
         World.load(world), EvalSettings(seed=seed, method=method, laser=laser), alignment=False
     )
     keys = ("error_rate_truth", "phantoms", "pane_recall")
-    raw = {k: float(getattr(r.raw, k)) for k in keys}
-    glass = {k: float(getattr(r.glass_aware, k)) for k in keys}
-    return world, method, seed, regime, raw, glass
+    scores = {"raw": r.raw, "glass_aware": r.glass_aware, "planner_map": r.planner_map}
+    return (
+        world,
+        method,
+        seed,
+        regime,
+        {m: {k: float(getattr(s, k)) for k in keys} for m, s in scores.items()},
+    )
+
+
+def missed(raw: dict[str, float], g: dict[str, float]) -> list[str]:
+    out = []
+    if g["pane_recall"] < 0.9:
+        out.append("panes")
+    if g["phantoms"] > 0.1 * raw["phantoms"]:
+        out.append("phantoms")
+    if g["error_rate_truth"] > 0.5 * raw["error_rate_truth"]:
+        out.append("Eq.2")
+    return out
 
 
 def main() -> None:
@@ -55,35 +74,36 @@ def main() -> None:
         w for w in builtin_names() if {"method1", "method2"} <= set(World.load(w).drives)
     ]
     jobs = [(w, m, s, g) for g in args.regimes for w in worlds for m in (1, 2) for s in args.seeds]
-    print(f"{'regime':<11}{'world':<15}{'m':>2}{'seed':>5}  {'raw %':>6}{'ph':>5}{'panes':>6}  "
-          f"{'glass-aware %':>13}{'ph':>5}{'panes':>6}  targets missed")  # fmt: skip
-    met = {"pane_recall": 0, "phantoms": 0, "error": 0}
-    with ProcessPoolExecutor(args.jobs) as ex:
-        for world, method, seed, regime, raw, glass in ex.map(one, jobs):
-            miss = []
-            if glass["pane_recall"] >= 0.9:
-                met["pane_recall"] += 1
-            else:
-                miss.append("panes")
-            if glass["phantoms"] <= 0.1 * raw["phantoms"]:
-                met["phantoms"] += 1
-            else:
-                miss.append("phantoms")
-            if glass["error_rate_truth"] <= 0.5 * raw["error_rate_truth"]:
-                met["error"] += 1
-            else:
-                miss.append("Eq.2")
-            r_cols = f"{raw['error_rate_truth']:6.2f}{raw['phantoms']:5.0f}{raw['pane_recall']:6.2f}"
-            g_cols = f"{glass['error_rate_truth']:13.2f}{glass['phantoms']:5.0f}{glass['pane_recall']:6.2f}"
-            print(
-                f"{regime:<11}{world:<15}{method:>2}{seed:>5}  {r_cols}  {g_cols}  {', '.join(miss) or '-'}",
-                flush=True,
-            )
-    n = len(jobs)
     print(
-        f"\nmet in {n} drives: pane recall ≥ 0.9: {met['pane_recall']}; phantoms ≥ 90 % fewer: "
-        f"{met['phantoms']}; Eq. 2 ≤ half the raw map's: {met['error']}"
+        "Eq. 2 against the truth (%), phantoms, pane recall: the raw map, the glass-aware map, and the "
+        "planner map (the glass-aware map with the close-range layer: what the daemon plans on)"
     )
+    print(f"{'regime':<11}{'world':<15}{'m':>2}{'seed':>5}  {'raw %':>6}{'ph':>5}{'panes':>6}  "
+          f"{'glass-aware %':>13}{'ph':>5}{'panes':>6}  {'planner %':>9}{'ph':>5}{'panes':>6}  "
+          "targets missed (glass-aware; planner)")  # fmt: skip
+    met = {m: {"panes": 0, "phantoms": 0, "Eq.2": 0} for m in MAPS}
+    with ProcessPoolExecutor(args.jobs) as ex:
+        for world, method, seed, regime, scores in ex.map(one, jobs):
+            raw = scores["raw"]
+            cols, notes = [], []
+            for m in MAPS:
+                g = scores[m]
+                miss = missed(raw, g)
+                for k in met[m]:
+                    met[m][k] += k not in miss
+                width = 13 if m == "glass_aware" else 9
+                cols.append(f"{g['error_rate_truth']:{width}.2f}{g['phantoms']:5.0f}{g['pane_recall']:6.2f}")
+                notes.append(", ".join(miss) or "-")
+            r_cols = f"{raw['error_rate_truth']:6.2f}{raw['phantoms']:5.0f}{raw['pane_recall']:6.2f}"
+            head = f"{regime:<11}{world:<15}{method:>2}{seed:>5}"
+            print(f"{head}  {r_cols}  {'  '.join(cols)}  {'; '.join(notes)}", flush=True)
+    n = len(jobs)
+    for m in MAPS:
+        c = met[m]
+        print(
+            f"{m}: met in {n} drives: pane recall ≥ 0.9: {c['panes']}; phantoms ≥ 90 % fewer: "
+            f"{c['phantoms']}; Eq. 2 ≤ half the raw map's: {c['Eq.2']}"
+        )
 
 
 if __name__ == "__main__":

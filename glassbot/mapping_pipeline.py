@@ -48,6 +48,14 @@ _log = log.get_logger(__name__)
 SCAN_GAP_S = 1.0
 
 
+def close_range_layer(cfg: Config, grid: GridSpec) -> NearRangeObstacles:
+    """The daemon's close-range obstacles on `grid`: what the laser sees under D_min, which the paper's
+    mapper drops, and what the safety box sees while the robot stands (when the paper's mapper maps
+    nothing). The planner must know both."""
+    reach = max(cfg.mapper.d_min_m, cfg.robot.front_m + cfg.safety.stopping_distance_m)
+    return NearRangeObstacles(grid, reach, cfg.safety.near_range_hits)
+
+
 class OdometryFrames:
     """Odometry poses of successive base sessions → one map frame."""
 
@@ -83,15 +91,12 @@ class MapStep:
 
 class MapPipeline:
     def __init__(self, cfg: Config, grid: GridSpec | None = None) -> None:
-        mc, dc, sc = cfg.mapper, cfg.daemon, cfg.safety
+        mc, dc = cfg.mapper, cfg.daemon
         self.grid = grid or GridSpec.around(0.0, 0.0, mc.width_m, mc.height_m, mc.resolution_m)
         self._mount = cfg.lidar.mount
         self._diffuse_arc_deg = cfg.planner.diffuse_arc_deg
         self.mapper = make_mapper(self.grid, mc)
-        # What the laser sees under D_min, which the paper's mapper drops, and what the safety box sees
-        # while the robot stands (when the paper's mapper maps nothing): the planner must know it.
-        near_m = max(mc.d_min_m, cfg.robot.front_m + sc.stopping_distance_m)
-        self.near = NearRangeObstacles(self.grid, near_m, sc.near_range_hits)
+        self.near = close_range_layer(cfg, self.grid)
         self.classes = self.mapper.classify()  # updated in place by every step
         self.motion = MotionGate(dc.motion_threshold_m, dc.motion_threshold_rad, mc.moved_counts_rotation)
         self.poses = PoseBuffer()  # odometry, chained across sessions (the odometry frame)

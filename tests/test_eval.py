@@ -125,6 +125,22 @@ def test_sparse_reflection_noise_behind_found_glass_is_removed(capsys: pytest.Ca
         assert w["algorithm"]["error_rate"] < w["raw"]["error_rate"], name
 
 
+def test_the_planner_map_holds_the_pane_the_robot_drove_along(capsys: pytest.CaptureFixture[str]) -> None:
+    # Method 1 in glass_corridor passes the north front at 30 cm: the pane echoes only near normal
+    # incidence, under D_min, and across the corridor there is only more glass to mirror. The daemon
+    # plans on the close-range layer too (mapper/near.py), and the eval scores that map beside the
+    # glass-aware mapper's own.
+    w = eval_json(capsys, "--world", "glass_corridor", "--method", "1", "--no-alignment")["worlds"][
+        "glass_corridor"
+    ]
+    aware, planner = w["glass_aware"], w["planner_map"]
+    assert set(planner) == set(aware)
+    assert planner["pane_recall"] >= 0.9
+    assert planner["pane_recall"] >= aware["pane_recall"] + 0.3  # the pane beside the drive
+    assert planner["occupied"] >= aware["occupied"]  # its obstacles and more, never fewer
+    assert w["planner_map_targets"]["pane_recall_0.9"] is True
+
+
 def test_mapping_from_noisy_odometry_blurs_the_maps_not_the_baseline(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
@@ -146,6 +162,11 @@ def test_mapping_from_noisy_odometry_blurs_the_maps_not_the_baseline(
         assert abs(m[kind]["error_rate_truth"] - e[kind]["error_rate_truth"]) <= 1.0, kind
     for kind in ("raw", "algorithm"):  # as it was without matching (the glass-aware map's panes blur less)
         assert abs(n[kind]["error_rate_truth"] - e[kind]["error_rate_truth"]) > 1.0, kind
+    # The poses each map was built from, against the simulator's: exact, drifting, corrected.
+    assert e["pose_error"]["max_m"] == 0.0 and e["pose_error"]["heading_max_deg"] == 0.0
+    assert n["pose_error"]["heading_final_deg"] > 1.0  # the turn in place
+    assert m["pose_error"]["heading_max_deg"] < 0.5 * n["pose_error"]["heading_final_deg"]
+    assert m["pose_error"]["mean_m"] < n["pose_error"]["mean_m"]
 
 
 @pytest.mark.parametrize("method", [1, 2])

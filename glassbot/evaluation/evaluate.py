@@ -34,10 +34,18 @@ import numpy as np
 import numpy.typing as npt
 
 from glassbot.config import Config, MapperConfig
-from glassbot.evaluation.simulate import Recording, build_map, localized, record_drive
+from glassbot.evaluation.simulate import (
+    PoseError,
+    Recording,
+    build_close_range,
+    build_map,
+    localized,
+    record_drive,
+)
 from glassbot.mapper import metrics
 from glassbot.mapper.glass_aware import GlassAwareMapper
 from glassbot.mapper.grid import CellClass, GridSpec
+from glassbot.mapper.near import NearRangeObstacles
 from glassbot.mapper.raw import RawMapper
 from glassbot.mapper.transparent import TransparentMapper
 from glassbot.sim.laser import LaserParams
@@ -188,11 +196,17 @@ class GridMaps:
     scans_moved: int
     # The glass-aware mapper's obstacles as counts (direct hits, at least 1): None when not built.
     glass_aware: npt.NDArray[np.int64] | None = None
+    # The map the daemon plans on: those obstacles and the close-range layer's, as counts likewise.
+    planner: npt.NDArray[np.int64] | None = None
 
 
-def glass_aware_counts(m: GlassAwareMapper) -> npt.NDArray[np.int64]:
-    """The glass-aware map as a counter layer for Eq. 2: its obstacles, each its direct hits (≥ 1)."""
-    obstacle = m.classify() == CellClass.OBSTACLE
+def glass_aware_counts(m: GlassAwareMapper, near: NearRangeObstacles | None = None) -> npt.NDArray[np.int64]:
+    """The glass-aware map as a counter layer for Eq. 2: its obstacles, each its direct hits (≥ 1);
+    with `near`, the close-range layer's obstacles too (what the daemon's planner reads)."""
+    classes = m.classify()
+    if near is not None:
+        near.mark(classes)
+    obstacle = classes == CellClass.OBSTACLE
     return np.where(obstacle, np.maximum(m.hits, 1), 0).astype(np.int64)
 
 
@@ -211,11 +225,12 @@ def grid_maps(
     base = build_map(runs.opaque, RawMapper, spec, mcfg, cfg.daemon)
     raw = build_map(runs.glass, RawMapper, spec, mcfg, cfg.daemon)
     alg = build_map(runs.glass, TransparentMapper, spec, mcfg, cfg.daemon)
-    ga = (
-        glass_aware_counts(build_map(runs.glass, GlassAwareMapper, spec, mcfg, cfg.daemon))
-        if glass_aware
-        else None
-    )
+    ga = planner = None
+    if glass_aware:
+        aware = build_map(runs.glass, GlassAwareMapper, spec, mcfg, cfg.daemon)
+        ga = glass_aware_counts(aware)
+        near = build_close_range(runs.glass, spec, msgspec.structs.replace(cfg, mapper=mcfg))
+        planner = glass_aware_counts(aware, near)
     return GridMaps(
         spec,
         win,
@@ -225,6 +240,7 @@ def grid_maps(
         alg.sdc[win].copy(),
         alg.stats["scans_moved"],
         None if ga is None else ga[win].copy(),
+        None if planner is None else planner[win].copy(),
     )
 
 
@@ -310,11 +326,13 @@ class WorldEval:
     scans_moved: int
     cells: int  # Eq. 2's n·m
     phantom_echo_share: float  # reported echoes from a reflected path, of all echoes (the laser knows)
+    pose_error: PoseError  # of the poses the maps were built from (odometry's, or the matcher's)
     baseline_occupied: int
     baseline_error_truth: float  # Eq. 2 of the paper-style baseline against the truth (%)
     raw: MapScore
     algorithm: MapScore
     glass_aware: MapScore
+    planner_map: MapScore  # the glass-aware map with the daemon's close-range layer: what it plans on
     sweep: tuple[SweepPoint, ...]
     baseline_sweep: tuple[SweepPoint, ...]  # the baseline's threshold varied, the result's at default
     alignment: AlignmentSweep | None
@@ -333,9 +351,10 @@ class WorldEval:
     def finding_holds(self) -> bool:
         return finding(self.raw, self.algorithm)
 
-    def glass_aware_targets(self) -> dict[str, bool]:
-        """Issue 12's targets for the glass-aware map, each against the raw map of the same drive."""
-        g, r = self.glass_aware, self.raw
+    def glass_aware_targets(self, score: MapScore | None = None) -> dict[str, bool]:
+        """Issue 12's targets for the glass-aware map (or `score`, another map of it), each against the
+        raw map of the same drive."""
+        g, r = score or self.glass_aware, self.raw
         return {
             "pane_recall_0.9": g.pane_recall >= 0.9,
             "phantoms_90pct_fewer": (r.phantoms == 0 and g.phantoms == 0) or phantom_reduction(r, g) >= 0.9,
@@ -352,6 +371,7 @@ class WorldEval:
             "cells": self.cells,
             "window": list(self.baseline.shape),
             "phantom_echo_share": self.phantom_echo_share,
+            "pose_error": self.pose_error.as_dict(),
             "paper": None if paper is None else {"raw": paper[0], "algorithm": paper[1]},
             "baseline": {
                 "occupied": self.baseline_occupied,
@@ -363,6 +383,8 @@ class WorldEval:
             "phantom_reduction": self.phantom_reduction,
             "glass_aware_phantom_reduction": phantom_reduction(self.raw, self.glass_aware),
             "glass_aware_targets": self.glass_aware_targets(),
+            "planner_map": self.planner_map.as_dict(),
+            "planner_map_targets": self.glass_aware_targets(self.planner_map),
             "finding_holds": self.finding_holds,
             "sweep": [
                 {"threshold": p.threshold, "raw": p.raw.as_dict(), "algorithm": p.algorithm.as_dict()}
@@ -420,7 +442,7 @@ def evaluate_runs(runs: WorldRuns, settings: EvalSettings, *, alignment: bool = 
     """Map the recorded drives with the raw mapper and the paper's mapper and score both."""
     spec = eval_grid(runs.world, settings.config.mapper.resolution_m)
     maps = grid_maps(runs, spec, settings, glass_aware=True)
-    assert maps.glass_aware is not None
+    assert maps.glass_aware is not None and maps.planner is not None
     baseline = metrics.binarise(maps.baseline_hits, settings.baseline_threshold)
     t_main = settings.threshold
 
@@ -445,11 +467,13 @@ def evaluate_runs(runs: WorldRuns, settings: EvalSettings, *, alignment: bool = 
         scans_moved=maps.scans_moved,
         cells=int(maps.raw_hits.size),
         phantom_echo_share=runs.glass.phantom_echoes / max(runs.glass.echoes, 1),
+        pose_error=PoseError.of(runs.glass),
         baseline_occupied=int(np.count_nonzero(baseline)),
         baseline_error_truth=metrics.error_rate(baseline, maps.truth.occupied, 0.5),
         raw=main.raw,
         algorithm=main.algorithm,
         glass_aware=score_map(maps.glass_aware, baseline, maps.truth, t_main),
+        planner_map=score_map(maps.planner, baseline, maps.truth, t_main),
         sweep=tuple(at(t) for t in settings.sweep),
         baseline_sweep=bsweep,
         alignment=alignment_sweep(runs, spec, settings) if alignment else None,

@@ -38,6 +38,12 @@ def definitions(settings: EvalSettings) -> dict[str, str]:
         "excluded",
         "glass_aware": "the daemon's default mapper (mapper.kind: glass_aware, docs/glass.md): the paper's "
         "WDC/SDC plus panes found from their mirror images and RSSI; its obstacles, binarised at T",
+        "planner_map": "what the daemon plans on: the glass-aware map's obstacles and the close-range "
+        "layer's (glassbot/mapper/near.py: cells with safety.near_range_hits echoes under D_min or in the "
+        "stopping box's reach, which Algorithm 1 drops; never cleared)",
+        "pose_error": "the poses the raw, algorithm and glass-aware maps were built from (odometry's, "
+        "corrected by the matcher with --odometry and matching) against the simulator's true poses, over "
+        "the drive's scans: distance in m and heading in degrees, mean, max and at the last scan",
         "phantom_reduction": "1 - algorithm phantoms / raw phantoms",
         "finding_holds": "algorithm error below the raw map's against both baselines, and phantoms down "
         "by at least 70 %",
@@ -168,7 +174,12 @@ def safety(results: Sequence[WorldEval]) -> str:
         f"{'phantoms':>10}{'reduction':>11}{'% truth':>9}",
     ]
     for r in results:
-        rows = (("raw LRF", r.raw), ("algorithm", r.algorithm), ("glass-aware", r.glass_aware))
+        rows = (
+            ("raw LRF", r.raw),
+            ("algorithm", r.algorithm),
+            ("glass-aware", r.glass_aware),
+            ("planner map", r.planner_map),
+        )
         for name, s in rows:
             red = "" if name == "raw LRF" else _pct(phantom_reduction(r.raw, s))
             label = r.world if name == "raw LRF" else ""
@@ -177,10 +188,11 @@ def safety(results: Sequence[WorldEval]) -> str:
                 f"{_f(s.kappa, width=7)}{_f(s.glass_recall, width=7)}{_f(s.pane_recall, width=7)}"
                 f"{s.phantoms:>10}{red:>11}{_f(s.error_rate_truth, width=9)}"
             )
-        missed = [k for k, ok in r.glass_aware_targets().items() if not ok]
-        lines.append(
-            f"{'':<14}glass-aware targets: {'all met' if not missed else 'missed ' + ', '.join(missed)}"
-        )
+        for name, score in (("glass-aware", r.glass_aware), ("planner map", r.planner_map)):
+            missed = [k for k, ok in r.glass_aware_targets(score).items() if not ok]
+            lines.append(
+                f"{'':<14}{name} targets: {'all met' if not missed else 'missed ' + ', '.join(missed)}"
+            )
     lines.append(
         "paper-style baseline against the truth: "
         + ", ".join(f"{r.world} {r.baseline_error_truth:.2f} %" for r in results)
@@ -189,6 +201,15 @@ def safety(results: Sequence[WorldEval]) -> str:
     lines.append(
         "echoes from a reflected path (phantom echoes), of all echoes: "
         + ", ".join(f"{r.world} {100 * r.phantom_echo_share:.1f} %" for r in results)
+    )
+    lines.append(
+        "poses the maps were built from, against the true ones (mean / max): "
+        + ", ".join(
+            f"{r.world} {100 * e.mean_m:.1f} / {100 * e.max_m:.1f} cm, {e.heading_mean_deg:.2f} / "
+            f"{e.heading_max_deg:.2f}°"
+            for r in results
+            for e in (r.pose_error,)
+        )
     )
     return "\n".join(lines)
 

@@ -26,11 +26,13 @@ from glassbot.mapper.factory import make_mapper
 from glassbot.mapper.geometry import sensor_pose
 from glassbot.mapper.grid import GridSpec
 from glassbot.mapper.motion import MotionGate
+from glassbot.mapper.near import NearRangeObstacles
+from glassbot.mapping_pipeline import close_range_layer
 from glassbot.sim.drives import Trajectory
 from glassbot.sim.laser import LMS100_ANGLE_INCREMENT, LMS100_ANGLE_MIN, LaserModel, LaserParams
 from glassbot.sim.robot import OdometryNoise, odometry_step
 from glassbot.sim.world import World
-from glassbot.types import LaserScan, Pose2D
+from glassbot.types import LaserScan, Pose2D, wrap_angle
 
 
 class Mapper(Protocol):
@@ -110,6 +112,34 @@ def record_drive(
     return Recording(world.name, drive, traj, tuple(robots), tuple(sensors), tuple(scans), phantoms, echoes)
 
 
+@dataclass(frozen=True, slots=True)
+class PoseError:
+    """How far the poses the maps were built from are from the true ones, over a drive's scans."""
+
+    mean_m: float
+    max_m: float
+    final_m: float
+    heading_mean_deg: float
+    heading_max_deg: float
+    heading_final_deg: float
+
+    @classmethod
+    def of(cls, recording: Recording) -> PoseError:
+        """The recording's robot poses (odometry's, or the matcher's) against its true trajectory."""
+        true = list(recording.trajectory.poses())
+        dist = np.array([p.distance_to(t) for p, t in zip(recording.robot, true, strict=True)])
+        turn = np.degrees(
+            [abs(wrap_angle(p.theta - t.theta)) for p, t in zip(recording.robot, true, strict=True)]
+        )
+        return cls(
+            float(dist.mean()), float(dist.max()), float(dist[-1]),
+            float(turn.mean()), float(turn.max()), float(turn[-1]),
+        )  # fmt: skip
+
+    def as_dict(self) -> dict[str, float]:
+        return dataclasses.asdict(self)
+
+
 def odometry_track(traj: Trajectory, noise: OdometryNoise, seed: int) -> list[Pose2D]:
     """Where odometry with error `noise` puts the robot at each pose of `traj`: the true motion from
     pose to pose, as the wheels measured it, integrated from the true start."""
@@ -138,6 +168,15 @@ def build_map(
     for robot, sensor, scan in recording:
         m.update(scan, sensor, gate(robot))
     return m
+
+
+def build_close_range(recording: Recording, spec: GridSpec, config: Config) -> NearRangeObstacles:
+    """The daemon's close-range layer (echoes under D_min and in the stopping box's reach) over every
+    scan of `recording`, placed from the sensor's pose as `build_map` places them."""
+    near = close_range_layer(config, spec)
+    for _, sensor, scan in recording:
+        near.update(scan, sensor)
+    return near
 
 
 def localized(recording: Recording, spec: GridSpec, config: Config) -> Recording:
