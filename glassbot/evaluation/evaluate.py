@@ -45,7 +45,6 @@ from glassbot.evaluation.simulate import (
 from glassbot.mapper import metrics
 from glassbot.mapper.glass_aware import GlassAwareMapper
 from glassbot.mapper.grid import CellClass, GridSpec
-from glassbot.mapper.near import NearRangeObstacles
 from glassbot.mapper.raw import RawMapper
 from glassbot.mapper.transparent import TransparentMapper
 from glassbot.sim.laser import LaserParams
@@ -200,14 +199,9 @@ class GridMaps:
     planner: npt.NDArray[np.int64] | None = None
 
 
-def glass_aware_counts(m: GlassAwareMapper, near: NearRangeObstacles | None = None) -> npt.NDArray[np.int64]:
-    """The glass-aware map as a counter layer for Eq. 2: its obstacles, each its direct hits (≥ 1);
-    with `near`, the close-range layer's obstacles too (what the daemon's planner reads)."""
-    classes = m.classify()
-    if near is not None:
-        near.mark(classes)
-    obstacle = classes == CellClass.OBSTACLE
-    return np.where(obstacle, np.maximum(m.hits, 1), 0).astype(np.int64)
+def obstacle_counts(classes: npt.NDArray[np.int8], hits: npt.NDArray[Any]) -> npt.NDArray[np.int64]:
+    """A class map as a counter layer for Eq. 2: its obstacles, each its direct hits (≥ 1)."""
+    return np.where(classes == CellClass.OBSTACLE, np.maximum(hits, 1), 0).astype(np.int64)
 
 
 def grid_maps(
@@ -228,9 +222,11 @@ def grid_maps(
     ga = planner = None
     if glass_aware:
         aware = build_map(runs.glass, GlassAwareMapper, spec, mcfg, cfg.daemon)
-        ga = glass_aware_counts(aware)
-        near = build_close_range(runs.glass, spec, msgspec.structs.replace(cfg, mapper=mcfg))
-        planner = glass_aware_counts(aware, near)
+        classes = aware.classify()
+        ga = obstacle_counts(classes, aware.hits)
+        # What the daemon plans on: the same classes with the close-range layer's obstacles marked.
+        build_close_range(runs.glass, spec, msgspec.structs.replace(cfg, mapper=mcfg)).mark(classes)
+        planner = obstacle_counts(classes, aware.hits)
     return GridMaps(
         spec,
         win,
