@@ -302,7 +302,7 @@ def test_a_source_the_mapper_doubts_predicts_no_miss() -> None:
             pos_x, pos_y, np.zeros(size, np.float32), np.zeros(size, np.int32), False, 0.0, *grid,
             g.min_pane_distance_m, g.end_gap_m, g.match_tolerance_m, 20.0, 8.0, np.array([np.inf]),
             np.array([-1], np.int32), np.zeros(1, np.bool_), np.zeros(1, np.bool_), 0, False,
-            np.array([-1], np.int32), counts, doubted,
+            np.array([-1], np.int32), counts, doubted, np.zeros(6),
         )  # fmt: skip
         return float(counts[mirror.V_MISS].sum())
 
@@ -311,3 +311,24 @@ def test_a_source_the_mapper_doubts_predicts_no_miss() -> None:
     doubted = trusted.copy()
     doubted[c] = True
     assert misses(doubted) == 0.0
+
+
+def test_a_line_placed_off_its_pane_moves_onto_the_panes_own_echoes() -> None:
+    # Votes from coincidental pairs (two parallel screens, walls opposite each other) can place a line
+    # a dozen centimetres off the glass; the pane's near-normal echoes still support it there. Here a
+    # line 12 cm beyond a pane at y = 3 is under test while the robot drives past the pane square on
+    # to it: it moves onto the glass, once.
+    w = world([pane((1.0, 3.0), (7.0, 3.0))])
+
+    class Misplaced(GlassAwareMapper):
+        def __init__(self, spec: GridSpec, config: MapperConfig) -> None:
+            super().__init__(spec, config)
+            n_bins = math.ceil(2.0 * self._reach / spec.resolution) + 1
+            counts = np.zeros((mirror.N_VERDICTS, n_bins), np.float32)
+            self.lines.append(PaneLine(math.pi / 2, 3.12, -self._reach, counts, 0, 99))
+
+    m = drive(w, (1.5, 1.8), (6.5, 1.8), steps=160, mapper=Misplaced)
+    line = next(line for line in m.lines if line.ident == 99)
+    assert line.recentred
+    assert abs(line.rho - 3.0) < 0.03
+    assert m.stats["lines_recentred"] >= 1

@@ -53,6 +53,18 @@ SUSPECT_MIN_ECHOES = 2
 MATCHES_PER_VIEW = 3
 # The recent exact votes (orientation, offset) a proposed line is placed by.
 VOTE_RING = 40000
+# A line whose own near-normal echoes (`mirror.OWN_ECHO_COS`; this many, fading as the verdicts do)
+# lie on average this far off it along its normal is moved onto them (`_recentre`): over the range
+# noise and bias (σ 1-2 cm, a bias up to 3 cm under D_min) and under `glass.match_tolerance_m`. Only
+# when they lie along the line: spread less than RECENTRE_SPREAD_M about their mean, over a stretch
+# of it (their places along it spread RECENTRE_EXTENT_M at least), with a slope against it under
+# RECENTRE_SLOPE. A line a few degrees off a pane, or through a wall at a slant, meets that surface's
+# echoes over a short stretch only, and further off it the further along.
+RECENTRE_MIN_ECHOES = 20.0
+RECENTRE_M = 0.05
+RECENTRE_SPREAD_M = 0.05
+RECENTRE_EXTENT_M = 0.3
+RECENTRE_SLOPE = math.tan(math.radians(2.0))
 
 
 @dataclass(slots=True)
@@ -73,6 +85,10 @@ class PaneLine:
     # everywhere in front of it, a coincidence of one viewpoint does not survive a move.
     view_box: list[float] = field(default_factory=lambda: [math.inf, math.inf, -math.inf, -math.inf])
     segments: list[tuple[float, float]] = field(default_factory=list)  # along-coordinates a0..a1
+    # The line's own echoes near its normal, their signed distances o along n and places a along it:
+    # [Σo, Σo², their number, Σa, Σa², Σao], fading as `counts` do (mirror.verify_line).
+    own_echo: npt.NDArray[np.float64] = field(default_factory=lambda: np.zeros(6))
+    recentred: bool = False  # moved onto its own echoes once (GlassAwareMapper._recentre)
 
     def seen_from(self, x: float, y: float) -> None:
         b = self.view_box
@@ -150,7 +166,9 @@ class GlassAwareMapper:
         self._panes = np.zeros((0, 6), dtype=np.float64)
         self._segment_buffer = np.zeros((0, 2))  # mirror.line_segments' output
         self._last_sensor: tuple[float, float] | None = None
-        self.stats = {"ghost_echoes": 0, "votes": 0, "cells_cleared": 0, "panes_rejected": 0}
+        self.stats = {
+            "ghost_echoes": 0, "votes": 0, "cells_cleared": 0, "panes_rejected": 0, "lines_recentred": 0,
+        }  # fmt: skip
 
     # --- layers -------------------------------------------------------------------------------
     @property
@@ -290,7 +308,7 @@ class GlassAwareMapper:
                 use_rssi, margin, *common,
                 g.min_pane_distance_m, g.end_gap_m, tol, cfg.d_max_m, g.no_echo_reach_m,
                 pane_t, pane_owner, ghost, too_near, line.ident, line.confirmed, claimed, line.counts,
-                doubted,
+                doubted, line.own_echo,
             )  # fmt: skip
             if matched >= MATCHES_PER_VIEW:
                 line.seen_from(sx, sy)
@@ -324,6 +342,9 @@ class GlassAwareMapper:
         changed = False
         for line in self.lines:
             line.counts *= g.evidence_decay
+            line.own_echo *= g.evidence_decay
+            if self._recentre(line) and line.confirmed:
+                changed = True
         keep: list[PaneLine] = []
         best: tuple[float, PaneLine, list[tuple[float, float]]] | None = None
         for line in self.lines:
@@ -362,6 +383,42 @@ class GlassAwareMapper:
         if changed:
             self._unjudge_behind_panes()
             self._rebuild_panes()
+
+    def _recentre(self, line: PaneLine) -> bool:
+        """Move the line onto its own echoes when they lie off it (`RECENTRE_M`); True if moved.
+
+        A line is placed where its votes peak, and votes from coincidental pairs (two parallel glass
+        screens, walls opposite each other) can put that peak a dozen centimetres off the glass. The
+        pane's own echoes near normal incidence still fall within `match_tolerance_m` of the line and
+        support it, so it is confirmed there; but every ghost it predicts is off by twice that, and the
+        misses erode the pane while a proposal on the glass itself is refused as the same line. Its
+        verdicts were judged for the old place and start again; its bins keep their state, so a
+        confirmed pane stays where it was found until new views judge it anew. Once a line: a line
+        through a wall at a slant finds that wall's echoes to one side of it wherever it lies, and
+        moved each time would walk along the wall."""
+        total, squares, n, along, along_sq, cross = (float(v) for v in line.own_echo)
+        if line.recentred or n < RECENTRE_MIN_ECHOES:
+            return False
+        shift, mean_a = total / n, along / n
+        var_a = along_sq / n - mean_a * mean_a
+        if abs(shift) < RECENTRE_M or squares / n - shift * shift > RECENTRE_SPREAD_M**2:
+            return False
+        if var_a < RECENTRE_EXTENT_M**2 or abs(cross / n - mean_a * shift) > RECENTRE_SLOPE * var_a:
+            return False  # from one spot, or at an angle to the line
+        rho = line.rho + shift
+        if any(self._near(other, line.phi, rho) for other in self.lines if other is not line):
+            return False  # another line is already there
+        _log.debug(
+            "glass line moved onto its echoes",
+            line=f"{math.degrees(line.phi):.1f}° {line.rho:.2f} m",
+            by_m=round(shift, 3),
+        )
+        line.rho = rho
+        line.recentred = True
+        line.counts[:] = 0.0
+        line.own_echo[:] = 0.0
+        self.stats["lines_recentred"] += 1
+        return True
 
     def _unjudge_behind_panes(self) -> None:
         """A confirmed pane's bins that its views saw through a stronger pane are unjudged, and it is

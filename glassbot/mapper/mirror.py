@@ -60,6 +60,10 @@ V_STRONG = 2  # an echo where the ghost was predicted, but as strong as a real s
 V_ECHO = 3  # the pane's own echo (near-normal incidence) on the line
 N_VERDICTS = 4
 
+# Echoes on a line within this of its normal are the pane's own (its specular lobe, some 25° wide:
+# mapper/directions.py) or a post's face on it: where they lie along n is where the glass is.
+OWN_ECHO_COS = math.cos(math.radians(15.0))
+
 
 @njit
 def cell_at(x: float, y: float, origin_x: float, origin_y: float, res: float, width: int, height: int) -> int:  # noqa: PLR0917 (a numba kernel)
@@ -412,6 +416,7 @@ def verify_line(  # noqa: PLR0917 (a numba kernel)
     claimed: I32Array,
     counts: F32Array,
     doubted: npt.NDArray[np.bool_],
+    own_echo: FloatArray,
 ) -> int:
     """Each beam's verdict on a pane on the line n·p = ρ where it crosses it, into `counts[verdict,
     bin]` (bins of one cell along u = (−n_y, n_x), from `a_min`). A beam that went through another
@@ -424,7 +429,9 @@ def verify_line(  # noqa: PLR0917 (a numba kernel)
     other walls. With `claims`, this line's matches claim their beams. A source the mapper doubts
     (`doubted`: its echoes as weak as a mirror image's) predicts no miss: a row of ghosts, or a pane
     seen through its faint echo, casts no ghost of its own, and the misses predicted from them eroded
-    a found pane the robot saw from across the room. Returns this scan's matches."""
+    a found pane the robot saw from across the room. The echoes on the line near its normal add their
+    signed distance from it along n (o) and their place along u (a) to `own_echo`: [Σo, Σo², count,
+    Σa, Σa², Σao], where the glass itself lies, and whether along this line. Returns this scan's matches."""
     n_bins = counts.shape[1]
     matches = 0
     ux = -ny
@@ -455,6 +462,15 @@ def verify_line(  # noqa: PLR0917 (a numba kernel)
             continue  # stopped before the line: says nothing about it
         if echo and r <= t + tol:
             counts[V_ECHO, b] += 1.0
+            if abs(dn) >= OWN_ECHO_COS:
+                off = (r - t) * dn  # n·(s + r d) - ρ
+                along = (sx + r * dx) * ux + (sy + r * dy) * uy
+                own_echo[0] += off
+                own_echo[1] += off * off
+                own_echo[2] += 1.0
+                own_echo[3] += along
+                own_echo[4] += along * along
+                own_echo[5] += along * off
             continue
         if abs(dn) >= NORMAL_INCIDENCE_COS:
             # Square on, a pane mirrors the beam straight back: its own echo comes first, always.
@@ -966,7 +982,7 @@ def compile_kernels() -> None:
     verify_line(
         0.1, 0.1, d, d, d, f, 0.0, 1.0, 0.3, -1.0, i32, 1, i32, f32, f32, f32, i32, True, 1.0, *grid,
         0.1, 0.1, 0.1, 5.0, 5.0, pane_t, owner, b, b, 0, True, owner.copy(),
-        np.zeros((N_VERDICTS, 20), np.float32), cells,
+        np.zeros((N_VERDICTS, 20), np.float32), cells, np.zeros(6),
     )  # fmt: skip
     explain_beams(
         0.1, 0.1, d, d, d, f, panes, i32, 1, i32, f32, f32, f32, i32, True, 1.0, *grid,
