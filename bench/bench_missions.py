@@ -34,7 +34,12 @@ def mission(world: str, seed: int, odometry: list[str], timeout: float, out: Pat
     cmd += ["--out", str(out / f"{name}_{seed}"), "--timeout", str(timeout)]
     if odometry:
         cmd += ["--odometry", *odometry]
-    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=timeout + 120, check=False)
+    try:
+        proc = subprocess.run(
+            cmd, capture_output=True, text=True, cwd=ROOT, timeout=timeout + 120, check=False
+        )
+    except subprocess.TimeoutExpired:  # the demo hung past its own mission timeout: one row, not the run
+        return {"result": "error", "reason": "demo hung", "world": name, "seed": seed}
     try:
         summary: dict[str, Any] = json.loads(proc.stdout)
     except json.JSONDecodeError:
