@@ -22,9 +22,14 @@ REGIMES = {
 
 
 MAPS = ("glass_aware", "planner_map")  # the glass-aware mapper's map; with the close-range layer
+# The eval's targets (`WorldEval.glass_aware_targets`), as this table names them.
+TARGETS = {"pane_recall_0.9": "panes", "phantoms_90pct_fewer": "phantoms", "error_truth_half_of_raw": "Eq.2"}
+
+Scores = dict[str, dict[str, float]]
+Targets = dict[str, dict[str, bool]]
 
 
-def one(job: tuple[str, int, int, str]) -> tuple[str, int, int, str, dict[str, dict[str, float]]]:
+def one(job: tuple[str, int, int, str]) -> tuple[str, int, int, str, Scores, Targets]:
     import logging
 
     import structlog
@@ -47,18 +52,8 @@ def one(job: tuple[str, int, int, str]) -> tuple[str, int, int, str, dict[str, d
         seed,
         regime,
         {m: {k: float(getattr(s, k)) for k in keys} for m, s in scores.items()},
+        {m: r.glass_aware_targets(scores[m]) for m in MAPS},
     )
-
-
-def missed(raw: dict[str, float], g: dict[str, float]) -> list[str]:
-    out = []
-    if g["pane_recall"] < 0.9:
-        out.append("panes")
-    if g["phantoms"] > 0.1 * raw["phantoms"]:
-        out.append("phantoms")
-    if g["error_rate_truth"] > 0.5 * raw["error_rate_truth"]:
-        out.append("Eq.2")
-    return out
 
 
 def main() -> None:
@@ -81,14 +76,14 @@ def main() -> None:
     print(f"{'regime':<11}{'world':<15}{'m':>2}{'seed':>5}  {'raw %':>6}{'ph':>5}{'panes':>6}  "
           f"{'glass-aware %':>13}{'ph':>5}{'panes':>6}  {'planner %':>9}{'ph':>5}{'panes':>6}  "
           "targets missed (glass-aware; planner)")  # fmt: skip
-    met = {m: {"panes": 0, "phantoms": 0, "Eq.2": 0} for m in MAPS}
+    met = {m: dict.fromkeys(TARGETS.values(), 0) for m in MAPS}
     with ProcessPoolExecutor(args.jobs) as ex:
-        for world, method, seed, regime, scores in ex.map(one, jobs):
+        for world, method, seed, regime, scores, targets in ex.map(one, jobs):
             raw = scores["raw"]
             cols, notes = [], []
             for m in MAPS:
                 g = scores[m]
-                miss = missed(raw, g)
+                miss = [TARGETS[k] for k, ok in targets[m].items() if not ok]
                 for k in met[m]:
                     met[m][k] += k not in miss
                 width = 13 if m == "glass_aware" else 9
