@@ -16,7 +16,7 @@ import pytest
 from glassbot.config import MapperConfig, Mount
 from glassbot.mapper import mirror
 from glassbot.mapper.geometry import sensor_pose
-from glassbot.mapper.glass_aware import GlassAwareMapper, PaneLine
+from glassbot.mapper.glass_aware import GlassAwareMapper
 from glassbot.mapper.grid import CellClass, GridSpec
 from glassbot.mapper.motion import MotionGate
 from glassbot.mapper.transparent import TransparentMapper
@@ -166,8 +166,7 @@ def test_a_pane_bounded_by_a_post_ends_where_the_post_begins() -> None:
     m = GlassAwareMapper(spec, MapperConfig())
     row, post = spec.world_to_cell(3.05, 3.0)
     m.hits[row, post] = 50
-    n_bins = math.ceil(2.0 * m._reach / spec.resolution) + 1
-    line = PaneLine(math.pi / 2.0, 3.0, -m._reach, np.zeros((mirror.N_VERDICTS, n_bins), np.float32), 0, 0)
+    line = m._new_line(math.pi / 2.0, 3.0)
     for x in np.arange(1.0, 2.85, 0.05):  # along-coordinate a = -x on this line
         b = math.floor((-x - line.a_min) / spec.resolution)
         line.counts[mirror.V_MATCH, b] += 10.0
@@ -236,8 +235,7 @@ def test_the_ghosts_of_a_wall_met_at_a_slant_are_ghosts_where_its_cells_begin_be
     # ghost.
     spec = GridSpec(0.15, 70, 40, -0.5, -0.05)
     m = GlassAwareMapper(spec, MapperConfig())
-    n_bins = math.ceil(2.0 * m._reach / spec.resolution) + 1
-    line = PaneLine(math.pi / 2.0, 2.0, -m._reach, np.zeros((mirror.N_VERDICTS, n_bins), np.float32), 0, 0)
+    line = m._new_line(math.pi / 2.0, 2.0)
     line.confirmed, line.segments = True, [(-9.0, 0.5)]  # x from -0.5 to 9 (a = -x on this line)
     m.lines = [line]
     m._rebuild_panes()
@@ -323,12 +321,11 @@ def test_a_line_placed_off_its_pane_moves_onto_the_panes_own_echoes() -> None:
     class Misplaced(GlassAwareMapper):
         def __init__(self, spec: GridSpec, config: MapperConfig) -> None:
             super().__init__(spec, config)
-            n_bins = math.ceil(2.0 * self._reach / spec.resolution) + 1
-            counts = np.zeros((mirror.N_VERDICTS, n_bins), np.float32)
-            self.lines.append(PaneLine(math.pi / 2, 3.12, -self._reach, counts, 0, 99))
+            self.placed = self._new_line(math.pi / 2, 3.12)
+            self.lines.append(self.placed)
 
     m = drive(w, (1.5, 1.8), (6.5, 1.8), steps=160, mapper=Misplaced)
-    line = next(line for line in m.lines if line.ident == 99)
+    line = next(line for line in m.lines if line.ident == m.placed.ident)
     assert line.recentred
     assert abs(line.rho - 3.0) < 0.03
     assert m.stats["lines_recentred"] >= 1

@@ -482,15 +482,16 @@ class GlassAwareMapper:
             if any(self._near(line, phi, rho) for line in self.lines):
                 self._suppress(phi, rho)
                 continue
-            n_bins = math.ceil(2.0 * self._reach / self.spec.resolution) + 1
-            self.lines.append(
-                PaneLine(
-                    phi, rho, -self._reach, np.zeros((mirror.N_VERDICTS, n_bins), np.float32), self._round,
-                    self._next_ident,
-                )
-            )  # fmt: skip
-            self._next_ident += 1
+            self.lines.append(self._new_line(phi, rho))
             self._suppress(phi, rho)
+
+    def _new_line(self, phi: float, rho: float) -> PaneLine:
+        """A line under test from this round on, its bins one cell apart across the whole map."""
+        n_bins = math.ceil(2.0 * self._reach / self.spec.resolution) + 1
+        counts = np.zeros((mirror.N_VERDICTS, n_bins), np.float32)
+        line = PaneLine(phi, rho, -self._reach, counts, self._round, self._next_ident)
+        self._next_ident += 1
+        return line
 
     def _place(self, k: int, b: int) -> tuple[float, float]:
         """The median of the recent exact votes in and around the table's peak bin: each vote is the
