@@ -15,6 +15,7 @@ import pytest
 
 from glassbot.config import MapperConfig, Mount
 from glassbot.mapper import mirror
+from glassbot.mapper.directions import direction_bit
 from glassbot.mapper.geometry import sensor_pose
 from glassbot.mapper.glass_aware import GlassAwareMapper
 from glassbot.mapper.grid import CellClass, GridSpec
@@ -274,10 +275,11 @@ def test_a_lines_bins_seen_through_a_pane_are_unjudged_and_the_rest_kept() -> No
     assert (state == 1).all()
 
 
-def test_a_source_the_mapper_doubts_predicts_no_miss() -> None:
+def test_a_source_the_mapper_doubts_or_glass_seen_askew_predicts_no_miss() -> None:
     """A beam crosses the line y = 1 at 60° and echoes 1.5 m past it; the reflected ray meets a mapped
     surface 0.6 m from the line, whose ghost would have come first: a miss, unless the mapper doubts
-    that surface (its echoes as weak as a mirror image's)."""
+    that surface (its echoes as weak as a mirror image's), or it is glass (a found pane's own echoes)
+    that echoed only to directions far from the reflected ray's: glass passes such a ray on."""
     spec = GridSpec(0.15, 40, 40, -3.0, -3.0)
     size = spec.width * spec.height
     d = np.array([math.cos(math.radians(60.0))]), np.array([math.sin(math.radians(60.0))])
@@ -293,14 +295,16 @@ def test_a_source_the_mapper_doubts_predicts_no_miss() -> None:
     g = MapperConfig().glass
     grid = (spec.origin_x, spec.origin_y, spec.resolution, spec.width, spec.height)
 
-    def misses(doubted: np.ndarray) -> float:
+    no_glass, dirs = np.zeros(size, np.bool_), np.zeros(size, np.uint64)
+
+    def misses(doubted: np.ndarray, glass: np.ndarray = no_glass) -> float:
         counts = np.zeros((mirror.N_VERDICTS, 40), np.float32)
         mirror.verify_line(
             0.0, 0.0, *d, np.array([t + 1.5]), np.array([np.nan]), 0.0, 1.0, 1.0, -3.0, hits, 1, hits,
             pos_x, pos_y, np.zeros(size, np.float32), np.zeros(size, np.int32), False, 0.0, *grid,
             g.min_pane_distance_m, g.end_gap_m, g.match_tolerance_m, 20.0, 8.0, np.array([np.inf]),
             np.array([-1], np.int32), np.zeros(1, np.bool_), np.zeros(1, np.bool_), 0, False,
-            np.array([-1], np.int32), counts, doubted, np.zeros(6),
+            np.array([-1], np.int32), counts, doubted, np.zeros(6), glass, dirs,
         )  # fmt: skip
         return float(counts[mirror.V_MISS].sum())
 
@@ -309,6 +313,11 @@ def test_a_source_the_mapper_doubts_predicts_no_miss() -> None:
     doubted = trusted.copy()
     doubted[c] = True
     assert misses(doubted) == 0.0
+    glass = doubted
+    dirs[c] = direction_bit(0.0, 1.0)  # seen square on from below: the reflected ray runs at 30° to that
+    assert misses(trusted, glass) == 0.0
+    dirs[c] |= direction_bit(d[0][0], -d[1][0])  # seen along the reflected ray too: it would show
+    assert misses(trusted, glass) == 1.0
 
 
 def test_a_line_placed_off_its_pane_moves_onto_the_panes_own_echoes() -> None:

@@ -35,6 +35,18 @@ def direction_bit(dx: float, dy: float) -> np.uint64:
     return np.uint64(1) << np.uint64(k)
 
 
+@njit
+def seen_along(mask: np.uint64, dx: float, dy: float, spread: int) -> bool:
+    """Whether `mask` holds the sector of the direction (dx, dy), or one within `spread` sectors of
+    it: glass returns a beam only from the directions it was seen to echo to."""
+    a = math.atan2(dy, dx) % math.pi
+    k = min(SECTORS - 1, int(a / math.pi * SECTORS))
+    window = np.uint64(0)
+    for j in range(k - spread, k + spread + 1):
+        window |= np.uint64(1) << np.uint64(j % SECTORS)
+    return bool(mask & window)
+
+
 def _rotate(m: npt.NDArray[np.uint64], k: int) -> npt.NDArray[np.uint64]:
     """The sectors turned by k (the circle of 180° closes on itself)."""
     turned: npt.NDArray[np.uint64] = ((m << np.uint64(k)) | (m >> np.uint64(SECTORS - k))) & _FULL

@@ -65,6 +65,9 @@ RECENTRE_M = 0.05
 RECENTRE_SPREAD_M = 0.05
 RECENTRE_EXTENT_M = 0.3
 RECENTRE_SLOPE = math.tan(math.radians(2.0))
+# A found pane's own echoes fall this far either side of it (range noise and a bias up to 3 cm): the
+# cells whose echoes lie so near a pane are its glass (`_glass_sources`).
+GLASS_BAND_M = 0.05
 
 
 @dataclass(slots=True)
@@ -161,6 +164,9 @@ class GlassAwareMapper:
         self._reference_scan = -REFERENCE_EVERY  # the scan index of the last refresh
         self._doubted: npt.NDArray[np.bool_] | None = None  # _doubted_sources, flat
         self._doubted_scan = -REFERENCE_EVERY
+        self._band = np.zeros(0, dtype=np.intp)  # the cells beside the panes (_rebuild_panes), flat
+        self._glass: npt.NDArray[np.bool_] | None = None  # _glass_sources, flat
+        self._glass_scan = -REFERENCE_EVERY
         self._moved_scans = 0
         self._round = 0
         self._panes = np.zeros((0, 6), dtype=np.float64)
@@ -299,7 +305,7 @@ class GlassAwareMapper:
             return
         self._moved_scans += 1
         claimed = np.full(n, -1, dtype=np.int32)
-        doubted = self._doubted_sources()
+        doubted, glass = self._doubted_sources(), self._glass_sources()
         for line in sorted(self.lines, key=lambda line: not line.confirmed):  # the confirmed claim first
             nx, ny = line.normal
             matched = mirror.verify_line(
@@ -308,7 +314,7 @@ class GlassAwareMapper:
                 use_rssi, margin, *common,
                 g.min_pane_distance_m, g.end_gap_m, tol, cfg.d_max_m, g.no_echo_reach_m,
                 pane_t, pane_owner, ghost, too_near, line.ident, line.confirmed, claimed, line.counts,
-                doubted, line.own_echo,
+                doubted, line.own_echo, glass, self._hit_dirs,
             )  # fmt: skip
             if matched >= MATCHES_PER_VIEW:
                 line.seen_from(sx, sy)
@@ -604,13 +610,21 @@ class GlassAwareMapper:
         self._panes = np.array(rows, dtype=np.float64).reshape(-1, 6)
         self._pane_cells[:] = False
         spec = self.spec
-        for (x0, y0), (x1, y1) in self.panes():
-            r0, c0 = spec.world_to_cell(x0, y0)
-            r1, c1 = spec.world_to_cell(x1, y1)
-            k = supercover(r0, c0, r1, c1, spec.width, spec.height, self._line)
-            cells = self._line[:k]
-            self._pane_cells[cells[cells >= 0]] = True
+        band = np.zeros_like(self._pane_cells)  # the rows beside the panes their own echoes may fill
+        for line in self.lines:
+            if not line.confirmed:
+                continue
+            nx, ny = line.normal
+            for (x0, y0), (x1, y1) in (line.endpoints(a0, a1) for a0, a1 in line.segments):
+                for off, cells_of in ((0.0, self._pane_cells), (-GLASS_BAND_M, band), (GLASS_BAND_M, band)):
+                    r0, c0 = spec.world_to_cell(x0 + off * nx, y0 + off * ny)
+                    r1, c1 = spec.world_to_cell(x1 + off * nx, y1 + off * ny)
+                    k = supercover(r0, c0, r1, c1, spec.width, spec.height, self._line)
+                    cells = self._line[:k]
+                    cells_of[cells[cells >= 0]] = True
         self._pane_index = np.flatnonzero(self._pane_cells)
+        self._band = np.flatnonzero(band & ~self._pane_cells)
+        self._glass = None
         self._behind[:] = False
         if self._panes.shape[0]:
             g = self.glass
@@ -699,6 +713,24 @@ class GlassAwareMapper:
             self._doubted_scan = self._scan_index
             self._doubted = self._suspected().reshape(-1)
         return self._doubted
+
+    def _glass_sources(self) -> npt.NDArray[np.bool_]:
+        """Flat: the cells beside the found panes whose direct echoes lie on one (within GLASS_BAND_M,
+        and along its extent): its own near-normal echoes, fallen in the row beside its cells. As of
+        the last REFERENCE_EVERY scans or the last change of the panes."""
+        if self._glass is None or self._scan_index - self._glass_scan >= REFERENCE_EVERY:
+            self._glass_scan = self._scan_index
+            glass = np.zeros(self._hits.shape[0], dtype=np.bool_)
+            cells = self._band[self._hits[self._band] > 0]
+            if cells.size:
+                n = self._hits[cells]
+                px, py = self._pos_x[cells] / n, self._pos_y[cells] / n
+                nx, ny, rho, a0, a1 = (self._panes[:, k][:, None] for k in range(5))
+                a = px * -ny + py * nx
+                on = (np.abs(px * nx + py * ny - rho) <= GLASS_BAND_M) & (a >= a0) & (a <= a1)
+                glass[cells[on.any(axis=0)]] = True
+            self._glass = glass
+        return self._glass
 
     def _suspected(self) -> npt.NDArray[np.bool_]:
         """Cells whose echoes' RSSI (normalised to 1 m) lies `suspect_rssi_decades` below the map's

@@ -38,7 +38,7 @@ import numpy as np
 import numpy.typing as npt
 
 from glassbot.jit import njit
-from glassbot.mapper.directions import direction_bit
+from glassbot.mapper.directions import direction_bit, seen_along
 
 FloatArray = npt.NDArray[np.float64]
 F32Array = npt.NDArray[np.float32]
@@ -63,6 +63,11 @@ N_VERDICTS = 4
 # Echoes on a line within this of its normal are the pane's own (its specular lobe, some 25° wide:
 # mapper/directions.py) or a post's face on it: where they lie along n is where the glass is.
 OWN_ECHO_COS = math.cos(math.radians(15.0))
+
+# A found pane's own echoes, as a mirror source, show only along the directions they echoed to,
+# widened by this many sectors of `directions.SECTOR_DEG` either side (the lobe reaches a little beyond
+# the directions the robot happened to see them from).
+GLASS_SOURCE_SPREAD = 2
 
 
 @njit
@@ -417,6 +422,8 @@ def verify_line(  # noqa: PLR0917 (a numba kernel)
     counts: F32Array,
     doubted: npt.NDArray[np.bool_],
     own_echo: FloatArray,
+    glass: npt.NDArray[np.bool_],
+    hit_dirs: npt.NDArray[np.uint64],
 ) -> int:
     """Each beam's verdict on a pane on the line n·p = ρ where it crosses it, into `counts[verdict,
     bin]` (bins of one cell along u = (−n_y, n_x), from `a_min`). A beam that went through another
@@ -431,7 +438,11 @@ def verify_line(  # noqa: PLR0917 (a numba kernel)
     seen through its faint echo, casts no ghost of its own, and the misses predicted from them eroded
     a found pane the robot saw from across the room. The echoes on the line near its normal add their
     signed distance from it along n (o) and their place along u (a) to `own_echo`: [Σo, Σo², count,
-    Σa, Σa², Σao], where the glass itself lies, and whether along this line. Returns this scan's matches."""
+    Σa, Σa², Σao], where the glass itself lies, and whether along this line. A `glass` source (a found
+    pane's own echoes) met along a direction it never echoed to (`hit_dirs`) gives no verdict: from
+    there the glass passes the ray on and shows no image, and the misses predicted from another
+    screen's own echoes eroded a pane seen between two parallel screens (docs/glass.md). Returns this
+    scan's matches."""
     n_bins = counts.shape[1]
     matches = 0
     ux = -ny
@@ -489,6 +500,8 @@ def verify_line(  # noqa: PLR0917 (a numba kernel)
         )
         if m < 0.0:
             continue  # nothing to mirror: a surface seen through the glass, or open space
+        if glass[c] and not seen_along(hit_dirs[c], mx, my, GLASS_SOURCE_SPREAD):
+            continue  # glass, met where it shows no image
         px, py = surface_point(c, hits, pos_x, pos_y)
         if runs_along(px, py, nx, ny, surface, surface_min, origin_x, origin_y, res, width, height):
             continue  # its own mirror image wherever the line lies: no verdict on where
@@ -982,7 +995,7 @@ def compile_kernels() -> None:
     verify_line(
         0.1, 0.1, d, d, d, f, 0.0, 1.0, 0.3, -1.0, i32, 1, i32, f32, f32, f32, i32, True, 1.0, *grid,
         0.1, 0.1, 0.1, 5.0, 5.0, pane_t, owner, b, b, 0, True, owner.copy(),
-        np.zeros((N_VERDICTS, 20), np.float32), cells, np.zeros(6),
+        np.zeros((N_VERDICTS, 20), np.float32), cells, np.zeros(6), cells, np.zeros(w * h, np.uint64),
     )  # fmt: skip
     explain_beams(
         0.1, 0.1, d, d, d, f, panes, i32, 1, i32, f32, f32, f32, i32, True, 1.0, *grid,
