@@ -206,6 +206,10 @@ class GlassConfig(_Section, frozen=True):
     ghost_share_max: Positive = 3.0
     # A pane is confirmed only when laser positions this far apart supported it (parallax).
     min_baseline_m: NonNegative = 0.5
+    # A glass screen goes on past a door in it: beyond an opening of 0.3-2 m that beams crossed at the
+    # end of a pane that echoed, this much of its line that no beam has judged is where the screen
+    # may go on unseen. The planner keeps off it by a cost, never forbids it (planner/costs.py). 0: off.
+    continuation_m: NonNegative = 2.0
 
 
 class MapperConfig(_Section, frozen=True):

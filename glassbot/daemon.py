@@ -316,7 +316,11 @@ class Daemon:
         if self._replan_now:
             return True
         progress, off_path = self._progress(pose)
-        return off_path > OFF_PATH_M or self.plan.blocked_by(self._planning_classes(), begin=progress)
+        return (
+            off_path > OFF_PATH_M
+            or self.plan.blocked_by(self._planning_classes(), begin=progress)
+            or self.plan.repriced_by(self.pipeline.continuations(), begin=progress)
+        )
 
     def _progress(self, pose: Pose2D) -> tuple[int, float]:
         """The index of the path cell nearest the robot, and how far the robot is from it (m)."""

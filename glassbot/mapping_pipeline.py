@@ -179,7 +179,15 @@ class MapPipeline:
         masks[narrow] = 0
         masks[m.specular().reshape(-1)] = 0
         panes = np.flatnonzero(blocked.reshape(-1) & m.pane_cells.reshape(-1))
-        return build_surfaces(self.grid, masks, panes, panes=m.panes(), margin_m=margin_m)
+        return build_surfaces(
+            self.grid, masks, panes, panes=m.panes(), margin_m=margin_m, continuations=m.continuations()
+        )
+
+    def continuations(self) -> npt.NDArray[np.bool_] | None:
+        """(H, W): where a found glass screen may go on unseen past a door in it, which the planner
+        prices (`GlassAwareMapper.continuations`); None with the paper's mapper."""
+        m = self.mapper
+        return m.continuations() if isinstance(m, GlassAwareMapper) else None
 
     def revisable(self) -> npt.NDArray[np.bool_]:
         """The cells the mapper may still take back without a new echo: panes inferred from mirror

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from glassbot.config import MapperConfig, Mount
+from glassbot.config import GlassConfig, MapperConfig, Mount
 from glassbot.mapper import mirror
 from glassbot.mapper.directions import direction_bit
 from glassbot.mapper.geometry import sensor_pose
@@ -178,6 +178,47 @@ def test_a_pane_bounded_by_a_post_ends_where_the_post_begins() -> None:
     # line are a cell long, not aligned with the grid; the post's cell begins at x = 3.0.
     assert 2.85 < xs[1] <= 3.0
     assert xs[0] <= 1.05
+
+
+def screen_with_door(
+    opening: tuple[float, float], echoes: bool, config: MapperConfig | None = None
+) -> GlassAwareMapper:
+    """A confirmed pane on y = 3.05 from x = 1.0 to 4.0 (its glass echoing near normal, with `echoes`),
+    its line judged open over `opening` (x from, to) and unjudged beyond, to the map's edge at x 9."""
+    spec = GridSpec(0.15, 60, 40, 0.0, 0.0)
+    m = GlassAwareMapper(spec, config or MapperConfig())
+    line = m._new_line(math.pi / 2.0, 3.05)  # the middle of a row of cells
+    line.state = np.zeros(line.counts.shape[1], np.int8)
+
+    def bin_of(x: float) -> int:  # along-coordinate a = -x on this line
+        return math.floor((-x - line.a_min) / spec.resolution)
+
+    for x in np.arange(1.05, 4.0, 0.15):
+        line.state[bin_of(x)] = 1
+        if echoes:
+            m.hits[spec.world_to_cell(x, 3.07)] = 20
+    for x in np.arange(opening[0] + 0.05, opening[1], 0.15):
+        line.state[bin_of(x)] = -1
+    line.confirmed, line.segments = True, [(-4.0, -1.0)]
+    m.lines.append(line)
+    return m
+
+
+def test_a_glass_screen_may_go_on_past_a_door_in_it() -> None:
+    # A screen's line beyond a door (1 m that beams crossed) that nothing has judged: the screen may go
+    # on there unseen, for 2 m (glass.continuation_m). Only at a door: not where the screen ends in
+    # open floor (3 m crossed), nor for a line whose pane never echoed (a room's symmetry line).
+    def marked_x(m: GlassAwareMapper) -> list[float]:
+        rows, cols = np.nonzero(m.continuations())
+        assert (rows == m.spec.world_to_cell(0.0, 3.05)[0]).all()
+        return sorted(m.spec.origin_x + (c + 0.5) * m.spec.resolution for c in cols)
+
+    xs = marked_x(screen_with_door((4.0, 5.0), echoes=True))
+    assert 4.9 < xs[0] < 5.2 and 6.8 < xs[-1] < 7.1
+    assert marked_x(screen_with_door((4.0, 5.0), echoes=False)) == []
+    off = MapperConfig(glass=GlassConfig(continuation_m=0.0))
+    assert marked_x(screen_with_door((4.0, 5.0), echoes=True, config=off)) == []
+    assert marked_x(screen_with_door((4.0, 7.0), echoes=True)) == []
 
 
 def test_each_cell_keeps_where_in_it_its_direct_echoes_fell() -> None:

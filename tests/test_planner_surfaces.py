@@ -7,6 +7,8 @@ cells the world's surfaces pass through blocked, as a mapper marks them.
 
 from __future__ import annotations
 
+import dataclasses
+import itertools
 import math
 from pathlib import Path
 
@@ -235,3 +237,55 @@ def test_a_daemon_restarted_on_the_saved_map_knows_where_its_obstacles_lie_as_be
     live, back = p.surfaces(blocked, MARGIN), restarted.surfaces(blocked, MARGIN)
     assert live is not None and back is not None
     assert np.count_nonzero(live.mask) > 20 and np.array_equal(back.mask, live.mask)
+
+
+def screen_world(pane: bool) -> World:
+    """A 6 m × 6 m room split at y = 0: a wall west of a 1 m door (x -0.5..0.5) and, with `pane`, a
+    frameless pane east of it, to the east wall."""
+    segments = [{"from": [0.5, 0.0], "to": [3.0, 0.0], "material": "glass", "thickness": 0.012}]
+    return World.from_mapping(
+        {
+            "version": 1,
+            "name": "screen",
+            "walls": [
+                {"points": [[-3.0, -3.0], [3.0, -3.0], [3.0, 3.0], [-3.0, 3.0]], "closed": True},
+                {"points": [[-3.0, -0.05], [-0.5, -0.05], [-0.5, 0.05], [-3.0, 0.05]], "closed": True},
+            ],
+            "segments": segments if pane else [],
+            "start": {"x": 2.5, "y": -0.6, "theta_deg": 180.0},
+        }
+    )
+
+
+def test_where_a_glass_screen_may_go_on_past_its_door_the_path_keeps_off_it_but_may_cross() -> None:
+    # The map knows the wall west of the door, not the pane east of it (it mirrors nothing the robot
+    # sees: the vestibule, docs/glass.md). The straight way from the start (south-east) to the goal
+    # (north-west) crosses that pane. Told where the screen may go on (`continuations`: its line from
+    # the door for 2 m), the path goes through the middle of the door and the robot touches nothing.
+    truth, known = screen_world(pane=True), screen_world(pane=False)
+    grid = grid_over(truth, 0.0)
+    classes, surfaces = mapped(known, grid)
+    start, goal = (2.5, -0.6), (-2.5, 1.0)
+    unaware = plan(classes, start, goal, grid=grid, config=COST, surfaces=surfaces)
+    assert touches(truth, start, unaware.waypoints), "the unseen pane lies across the straight way"
+    on_line = np.zeros(grid.shape, dtype=np.bool_)
+    for x in np.arange(0.55, 2.5, 0.05):
+        on_line[grid.world_to_cell(float(x), 0.0)] = True
+    told = dataclasses.replace(surfaces, continuations=on_line.reshape(-1))
+    p = plan(classes, start, goal, grid=grid, config=COST, surfaces=told)
+    assert not touches(truth, start, p.waypoints)
+    # Told later, the daemon replans: the path it drives runs through where the screen may go on.
+    assert unaware.repriced_by(on_line) and not p.repriced_by(on_line)
+    path = [start, *p.waypoints]
+    crossing = next(
+        x0 + (x1 - x0) * (0.0 - y0) / (y1 - y0)
+        for (x0, y0), (x1, y1) in itertools.pairwise(path)
+        if y0 < 0.0 <= y1
+    )
+    assert abs(crossing) <= 0.15, f"the path crosses the door at x = {crossing:.2f}, off its middle"
+    # Priced, not forbidden: with the door shut the goal is reached across where the screen may be.
+    shut = classes.copy()
+    for x in np.arange(-0.5, 0.55, 0.05):
+        shut[grid.world_to_cell(float(x), 0.0)] = CellClass.OBSTACLE
+    across = plan(shut, start, goal, grid=grid, config=COST, surfaces=told)
+    assert across.length_m < 8.0

@@ -65,6 +65,12 @@ RECENTRE_M = 0.05
 RECENTRE_SPREAD_M = 0.05
 RECENTRE_EXTENT_M = 0.3
 RECENTRE_SLOPE = math.tan(math.radians(2.0))
+# A door in a glass screen: a run of open bins this long at a pane's end (`continuations`), at a pane
+# with direct echoes in this many of its bins (within GLASS_BAND_M of its line): a true screen's glass
+# echoes near normal incidence, a false line of a room's symmetry has no echoes of its own.
+OPENING_MIN_M = 0.3
+OPENING_MAX_M = 2.0
+OPENING_ECHO_BINS = 3
 # A found pane's own echoes fall this far either side of it (range noise and a bias up to 3 cm): the
 # cells whose echoes lie so near a pane are its glass (`_glass_sources`).
 GLASS_BAND_M = 0.05
@@ -169,6 +175,7 @@ class GlassAwareMapper:
         self._glass_scan = -REFERENCE_EVERY
         self._moved_scans = 0
         self._round = 0
+        self._continued: tuple[int, npt.NDArray[np.bool_]] | None = None  # (round, continuations())
         self._panes = np.zeros((0, 6), dtype=np.float64)
         self._segment_buffer = np.zeros((0, 2))  # mirror.line_segments' output
         self._last_sensor: tuple[float, float] | None = None
@@ -601,6 +608,7 @@ class GlassAwareMapper:
             line.counts[mirror.V_MISS, max(0, b - 2) : b + 3] += 1000.0
 
     def _rebuild_panes(self) -> None:
+        self._continued = None
         rows: list[list[float]] = []
         for line in self.lines:
             if not line.confirmed:
@@ -713,6 +721,86 @@ class GlassAwareMapper:
             self._doubted_scan = self._scan_index
             self._doubted = self._suspected().reshape(-1)
         return self._doubted
+
+    def continuations(self) -> npt.NDArray[np.bool_]:
+        """(H, W): where a found screen may go on unseen past a door in it.
+
+        A glass screen rarely ends at a door: beyond the opening it goes on, and a pane that mirrors
+        nothing the robot sees (only a wall along its normal) gives no verdict there. The robot
+        heading through the door then knows one jamb, the pane's end, and nothing of the other: it
+        kept off the known one and met the unseen one's bare edge (docs/glass.md, the vestibule). So
+        at each end of a confirmed pane that echoed (OPENING_ECHO_BINS), a run of OPENING_MIN_M to
+        OPENING_MAX_M of open bins (beams went through) followed by bins no beam has judged marks
+        those, up to `glass.continuation_m`, or to a bin that is judged or holds direct echoes (a wall
+        the screen meets). Not obstacles: the planner prices them (planner/costs.py), so it centres the
+        robot in the door where it can and still drives through them when nothing else leads on.
+        The same array until the next round: the caller must not write to it."""
+        if self._continued is not None and self._continued[0] == self._round:
+            return self._continued[1]  # the lines' bins change only in a round (`_manage`)
+        res = self.spec.resolution
+        out = np.zeros(self.spec.width * self.spec.height, dtype=np.bool_)
+        self._continued = (self._round, out.reshape(self.spec.shape))
+        if self.glass.continuation_m <= 0.0:
+            return self._continued[1]
+        for line in self.lines:
+            if not line.confirmed or line.state.shape[0] != line.counts.shape[1]:
+                continue
+            for a0, a1 in line.segments:
+                first, last = round((a0 - line.a_min) / res), round((a1 - line.a_min) / res) - 1
+                if self._echoed_bins(line, first, last) < OPENING_ECHO_BINS:
+                    continue
+                for start, step in ((last + 1, 1), (first - 1, -1)):
+                    bins = self._beyond_opening(line, start, step)
+                    if bins is not None:
+                        self._mark_bins(line, *bins, out)
+        return self._continued[1]
+
+    def _beyond_opening(self, line: PaneLine, b: int, step: int) -> tuple[int, int] | None:
+        """From bin `b` on, `step` a bin: the bins (lowest, highest) that no beam judged beyond a run
+        of open ones as long as a door; None if there is no such run or nothing unjudged beyond it."""
+        res, state = self.spec.resolution, line.state
+        lo, hi = math.ceil(OPENING_MIN_M / res - 1e-9), round(OPENING_MAX_M / res)
+        reach = round(self.glass.continuation_m / res)
+        run = 0
+        while 0 <= b < state.shape[0] and state[b] < 0 and run <= hi:
+            run, b = run + 1, b + step
+        if not lo <= run <= hi:
+            return None
+        begin, k = b, 0
+        while 0 <= b < state.shape[0] and state[b] == 0 and k < reach and not self._bin_echoes(line, b, 0.0):
+            k, b = k + 1, b + step
+        if k == 0:
+            return None
+        near, far = sorted((begin, begin + step * (k - 1)))
+        return near, far
+
+    def _bin_echoes(self, line: PaneLine, b: int, off: float) -> bool:
+        """Whether the cell at bin `b`'s middle, `off` along the line's normal, holds direct echoes."""
+        nx, ny = line.normal
+        a = line.a_min + (b + 0.5) * self.spec.resolution
+        (x, y), _ = line.endpoints(a, a)
+        spec = self.spec
+        row, col = spec.world_to_cell(x + off * nx, y + off * ny)
+        return spec.contains(row, col) and self._hits[row * spec.width + col] >= self.glass.surface_min_hits
+
+    def _echoed_bins(self, line: PaneLine, first: int, last: int) -> int:
+        """How many of the bins first..last hold direct echoes on the line (within GLASS_BAND_M)."""
+        return sum(
+            any(self._bin_echoes(line, b, off) for off in (0.0, -GLASS_BAND_M, GLASS_BAND_M))
+            for b in range(first, last + 1)
+        )
+
+    def _mark_bins(self, line: PaneLine, first: int, last: int, out: npt.NDArray[np.bool_]) -> None:
+        """Set in `out` (flat) the cells of the line's bins first..last."""
+        spec = self.spec
+        (x0, y0), (x1, y1) = line.endpoints(
+            line.a_min + (first + 0.5) * spec.resolution, line.a_min + (last + 0.5) * spec.resolution
+        )
+        r0, c0 = spec.world_to_cell(x0, y0)
+        r1, c1 = spec.world_to_cell(x1, y1)
+        k = supercover(r0, c0, r1, c1, spec.width, spec.height, self._line)
+        cells = self._line[:k]
+        out[cells[cells >= 0]] = True
 
     def _glass_sources(self) -> npt.NDArray[np.bool_]:
         """Flat: the cells beside the found panes whose direct echoes lie on one (within GLASS_BAND_M,

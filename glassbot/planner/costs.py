@@ -327,4 +327,17 @@ def surface_costs_padded(
         robot.inscribed_radius_m + config.lethal_margin_m, robot.inscribed_radius_m,
         config.inflation_radius_m, config.cost_scaling_factor, squares, out,
     )  # fmt: skip
+    if surfaces.continuations is not None:
+        _price_continuations(out, surfaces.continuations.reshape(h, w) & ~raw, table, big_r)
     return out
+
+
+def _price_continuations(out: CostMap, cells: BoolGrid, table: CostMap, big_r: int) -> None:
+    """Where a glass screen may go on unseen (`CellSurfaces.continuations`), the costs an obstacle
+    there would give, at most MAX_COST: never lethal, so a goal beyond is reached through them when
+    nothing else leads on, but a door beside them is driven through its middle (padded, in place)."""
+    if not cells.any():
+        return
+    priced = np.minimum(inflation_costs_padded(cells, table, big_r), MAX_COST)
+    free = out < LETHAL
+    out[free] = np.maximum(out[free], priced[free])

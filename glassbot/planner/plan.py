@@ -78,6 +78,8 @@ class Plan:
     _disk: tuple[CellPath, CellPath] = field(repr=False)
     # The cells blocked when planned on where in them the obstacles lie (surfaces): (0, 0) otherwise.
     _planned: BoolGrid = field(repr=False, default_factory=lambda: np.zeros((0, 0), dtype=np.bool_))
+    # The cells priced as where a glass screen may go on (`CellSurfaces.continuations`), flat.
+    _priced: npt.NDArray[np.bool_] = field(repr=False, default_factory=lambda: np.zeros(0, dtype=np.bool_))
 
     @property
     def cells(self) -> list[Cell]:
@@ -112,6 +114,23 @@ class Plan:
     def blocked_by(self, classes: npt.NDArray[np.int8], begin: int = 0) -> bool:
         """True when the grid path from `begin` on is blocked (or unusable) in the newer map `classes`."""
         return self.first_blocked(classes, begin) >= 0
+
+    def repriced_by(self, continuations: npt.NDArray[np.bool_] | None, begin: int = 0) -> bool:
+        """True when cells the plan did not price as where a glass screen may go on (`continuations`,
+        (H, W), of a newer map) now lie within the lethal disk of the grid path from `begin` on: the
+        path may run through a door's unseen side, and a replan would take it by the middle. Never in
+        the paper mode nor for a plan made without `surfaces`, which do not price them."""
+        if continuations is None or self._planned.size == 0 or begin >= self.path.shape[0]:
+            return False
+        new = continuations.reshape(-1) & ~self._priced if self._priced.size else continuations.reshape(-1)
+        if not new.any():
+            return False
+        h, w = self.grid.shape
+        disk_r, disk_c = self._disk
+        rows = self.path[begin:, 0, None] + disk_r[None, :]
+        cols = self.path[begin:, 1, None] + disk_c[None, :]
+        inside = (rows >= 0) & (rows < h) & (cols >= 0) & (cols < w)
+        return bool(new[(rows * w + cols)[inside]].any())
 
 
 @dataclass(frozen=True, slots=True)
@@ -361,7 +380,15 @@ def plan(
         _table=blocking_table(cfg),
         _disk=disk,
         _planned=raw if surfaces is not None and cfg.mode == "cost" else np.zeros((0, 0), dtype=np.bool_),
+        _priced=_priced(surfaces, cfg),
     )
+
+
+def _priced(surfaces: CellSurfaces | None, cfg: PlannerConfig) -> npt.NDArray[np.bool_]:
+    """The continuations a plan prices (flat; empty: none)."""
+    if surfaces is None or surfaces.continuations is None or cfg.mode != "cost":
+        return np.zeros(0, dtype=np.bool_)
+    return surfaces.continuations
 
 
 def approach_point(

@@ -21,6 +21,7 @@ keeps its square.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -43,7 +44,9 @@ PANE_RADIUS_M = 0.02
 class CellSurfaces:
     """Per flat cell (``row * width + col``): a pane piece from (x0, y0) to (x1, y1) in metres (NaN in
     x0: none), or the `mask` of its sub-squares that hold echoes (0: none, the square); every
-    obstacle widened by `margin` (m)."""
+    obstacle widened by `margin` (m). `continuations`: the free cells where a found glass screen may
+    go on unseen past a door in it (`GlassAwareMapper.continuations`), which the cost mode prices
+    like obstacles but lets the robot enter (planner/costs.py); None: none."""
 
     x0: F64
     y0: F64
@@ -51,6 +54,7 @@ class CellSurfaces:
     y1: F64
     mask: U16
     margin: float
+    continuations: npt.NDArray[np.bool_] | None = None
 
     @classmethod
     def unknown(cls, size: int, margin: float = 0.0) -> CellSurfaces:
@@ -69,7 +73,7 @@ class CellSurfaces:
         x0, mask = self.x0.copy(), self.mask.copy()
         x0[cells] = np.nan
         mask[cells] = 0
-        return CellSurfaces(x0, self.y0, self.x1, self.y1, mask, self.margin)
+        return CellSurfaces(x0, self.y0, self.x1, self.y1, mask, self.margin, self.continuations)
 
     def sub_squares(self, spec: GridSpec, cell: int) -> list[tuple[float, float, float, float]]:
         """The cell's sub-squares that hold echoes: (x_min, y_min, x_max, y_max) in metres."""
@@ -93,14 +97,18 @@ def build(
     *,
     panes: Sequence[Segment],
     margin_m: float,
+    continuations: npt.NDArray[np.bool_] | None = None,
 ) -> CellSurfaces:
     """Surfaces from the echoes' sub-squares (`masks`, per flat cell) and, for `pane_cells` (flat
-    indices), the `panes`' segments; a pane cell's piece replaces its echoes' mask."""
+    indices), the `panes`' segments; a pane cell's piece replaces its echoes' mask. `continuations`
+    (per cell, any shape) as `CellSurfaces`."""
     size = spec.width * spec.height
     masks = np.asarray(masks, dtype=np.uint16).reshape(-1)
     if masks.shape[0] != size:
         raise ValueError(f"masks hold {masks.shape[0]} cells, the grid {size}")
     out = CellSurfaces.unknown(size, margin_m)
+    if continuations is not None and continuations.any():
+        out = dataclasses.replace(out, continuations=continuations.reshape(-1))
     out.mask[:] = masks
     cells = np.asarray(pane_cells, dtype=np.int64)
     if cells.size:
