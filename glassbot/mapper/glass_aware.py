@@ -625,11 +625,9 @@ class GlassAwareMapper:
             nx, ny = line.normal
             for (x0, y0), (x1, y1) in (line.endpoints(a0, a1) for a0, a1 in line.segments):
                 for off, cells_of in ((0.0, self._pane_cells), (-GLASS_BAND_M, band), (GLASS_BAND_M, band)):
-                    r0, c0 = spec.world_to_cell(x0 + off * nx, y0 + off * ny)
-                    r1, c1 = spec.world_to_cell(x1 + off * nx, y1 + off * ny)
-                    k = supercover(r0, c0, r1, c1, spec.width, spec.height, self._line)
-                    cells = self._line[:k]
-                    cells_of[cells[cells >= 0]] = True
+                    cells_of[
+                        self._cells_along((x0 + off * nx, y0 + off * ny), (x1 + off * nx, y1 + off * ny))
+                    ] = True
         self._pane_index = np.flatnonzero(self._pane_cells)
         self._band = np.flatnonzero(band & ~self._pane_cells)
         self._glass = None
@@ -739,10 +737,7 @@ class GlassAwareMapper:
             return self._continued[1]  # the lines' bins change only in a round (`_manage`)
         res = self.spec.resolution
         out = np.zeros(self.spec.width * self.spec.height, dtype=np.bool_)
-        self._continued = (self._round, out.reshape(self.spec.shape))
-        if self.glass.continuation_m <= 0.0:
-            return self._continued[1]
-        for line in self.lines:
+        for line in self.lines if self.glass.continuation_m > 0.0 else []:
             if not line.confirmed or line.state.shape[0] != line.counts.shape[1]:
                 continue
             for a0, a1 in line.segments:
@@ -753,7 +748,10 @@ class GlassAwareMapper:
                     bins = self._beyond_opening(line, start, step)
                     if bins is not None:
                         self._mark_bins(line, *bins, out)
-        return self._continued[1]
+        shaped = out.reshape(self.spec.shape)
+        shaped.flags.writeable = False
+        self._continued = (self._round, shaped)
+        return shaped
 
     def _beyond_opening(self, line: PaneLine, b: int, step: int) -> tuple[int, int] | None:
         """From bin `b` on, `step` a bin: the bins (lowest, highest) that no beam judged beyond a run
@@ -793,14 +791,19 @@ class GlassAwareMapper:
     def _mark_bins(self, line: PaneLine, first: int, last: int, out: npt.NDArray[np.bool_]) -> None:
         """Set in `out` (flat) the cells of the line's bins first..last."""
         spec = self.spec
-        (x0, y0), (x1, y1) = line.endpoints(
+        ends = line.endpoints(
             line.a_min + (first + 0.5) * spec.resolution, line.a_min + (last + 0.5) * spec.resolution
         )
-        r0, c0 = spec.world_to_cell(x0, y0)
-        r1, c1 = spec.world_to_cell(x1, y1)
+        out[self._cells_along(*ends)] = True
+
+    def _cells_along(self, p0: tuple[float, float], p1: tuple[float, float]) -> npt.NDArray[np.int64]:
+        """The grid cells (flat) the segment p0-p1 passes through (a copy)."""
+        spec = self.spec
+        r0, c0 = spec.world_to_cell(*p0)
+        r1, c1 = spec.world_to_cell(*p1)
         k = supercover(r0, c0, r1, c1, spec.width, spec.height, self._line)
         cells = self._line[:k]
-        out[cells[cells >= 0]] = True
+        return cells[cells >= 0]
 
     def _glass_sources(self) -> npt.NDArray[np.bool_]:
         """Flat: the cells beside the found panes whose direct echoes lie on one (within GLASS_BAND_M,
