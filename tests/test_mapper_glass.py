@@ -218,6 +218,14 @@ def test_a_glass_screen_may_go_on_past_a_door_in_it() -> None:
     assert marked_x(screen_with_door((4.0, 5.0), echoes=False)) == []
     off = MapperConfig(glass=GlassConfig(continuation_m=0.0))
     assert marked_x(screen_with_door((4.0, 5.0), echoes=True, config=off)) == []
+    # A door judged across only in part, a found pane beyond it: the unjudged rest is the door.
+    m = screen_with_door((4.0, 4.5), echoes=True)
+    line = m.lines[0]
+    beyond = (-6.0, -5.0)  # x 5 to 6, along-coordinate a = -x
+    b0, b1 = (math.floor((a - line.a_min) / m.spec.resolution) for a in beyond)
+    line.state[b0 + 1 : b1] = 1
+    line.segments.append((beyond[0] + 0.15, beyond[1]))
+    assert marked_x(m) == []
     assert marked_x(screen_with_door((4.0, 7.0), echoes=True)) == []
 
 

@@ -730,9 +730,11 @@ class GlassAwareMapper:
         at each end of a confirmed pane that echoed (OPENING_ECHO_BINS), a run of OPENING_MIN_M to
         OPENING_MAX_M of open bins (beams went through) followed by bins no beam has judged marks
         those, up to `glass.continuation_m`, or to a bin that is judged or holds direct echoes (a wall
-        the screen meets). Not obstacles: the planner prices them (planner/costs.py), so it centres the
-        robot in the door where it can and still drives through them when nothing else leads on.
-        The same array until the next round: the caller must not write to it."""
+        the screen meets); not when they end on another pane of the line (a door between two found
+        panes, judged across only in part: the door itself). Not obstacles: the planner prices them
+        (planner/costs.py), so it centres the robot in the door where it can and still drives
+        through them when nothing else leads on. The same array until the next round: the caller
+        must not write to it."""
         if self._continued is not None and self._continued[0] == self._round:
             return self._continued[1]  # the lines' bins change only in a round (`_manage`)
         res = self.spec.resolution
@@ -767,10 +769,15 @@ class GlassAwareMapper:
         begin, k = b, 0
         while 0 <= b < state.shape[0] and state[b] == 0 and k < reach and not self._bin_echoes(line, b, 0.0):
             k, b = k + 1, b + step
-        if k == 0:
-            return None
+        if k == 0 or self._in_segment(line, b):
+            return None  # nothing unjudged, or a door not yet judged across between two found panes
         near, far = sorted((begin, begin + step * (k - 1)))
         return near, far
+
+    def _in_segment(self, line: PaneLine, b: int) -> bool:
+        """Whether bin `b`'s middle lies on one of the line's found panes."""
+        a = line.a_min + (b + 0.5) * self.spec.resolution
+        return any(a0 <= a <= a1 for a0, a1 in line.segments)
 
     def _bin_echoes(self, line: PaneLine, b: int, off: float) -> bool:
         """Whether the cell at bin `b`'s middle, `off` along the line's normal, holds direct echoes."""
