@@ -113,6 +113,14 @@ class PaneLine:
     def normal(self) -> tuple[float, float]:
         return math.cos(self.phi), math.sin(self.phi)
 
+    def bins(self, a0: float, a1: float, res: float) -> tuple[int, int]:
+        """The bins b0 .. b1 - 1 of the stretch a0..a1 of the line (bins `res` long)."""
+        return round((a0 - self.a_min) / res), round((a1 - self.a_min) / res)
+
+    def bin_middle(self, b: int, res: float) -> float:
+        """The along-coordinate of bin `b`'s middle."""
+        return self.a_min + (b + 0.5) * res
+
     def endpoints(self, a0: float, a1: float) -> Segment:
         nx, ny = self.normal
         return (
@@ -478,9 +486,7 @@ class GlassAwareMapper:
         )  # fmt: skip
 
     def _matched(self, line: PaneLine, a0: float, a1: float) -> float:
-        res = self.spec.resolution
-        b0 = round((a0 - line.a_min) / res)
-        b1 = round((a1 - line.a_min) / res)
+        b0, b1 = line.bins(a0, a1, self.spec.resolution)
         return float(line.counts[mirror.V_MATCH, b0:b1].sum())
 
     def _propose(self) -> None:
@@ -743,7 +749,8 @@ class GlassAwareMapper:
             if not line.confirmed or line.state.shape[0] != line.counts.shape[1]:
                 continue
             for a0, a1 in line.segments:
-                first, last = round((a0 - line.a_min) / res), round((a1 - line.a_min) / res) - 1
+                first, end = line.bins(a0, a1, res)
+                last = end - 1
                 if self._echoed_bins(line, first, last) < OPENING_ECHO_BINS:
                     continue
                 for start, step in ((last + 1, 1), (first - 1, -1)):
@@ -776,17 +783,18 @@ class GlassAwareMapper:
 
     def _in_segment(self, line: PaneLine, b: int) -> bool:
         """Whether bin `b`'s middle lies on one of the line's found panes."""
-        a = line.a_min + (b + 0.5) * self.spec.resolution
+        a = line.bin_middle(b, self.spec.resolution)
         return any(a0 <= a <= a1 for a0, a1 in line.segments)
 
     def _bin_echoes(self, line: PaneLine, b: int, off: float) -> bool:
         """Whether the cell at bin `b`'s middle, `off` along the line's normal, holds direct echoes."""
         nx, ny = line.normal
-        a = line.a_min + (b + 0.5) * self.spec.resolution
-        (x, y), _ = line.endpoints(a, a)
+        (x, y), _ = line.endpoints(line.bin_middle(b, self.spec.resolution), 0.0)
         spec = self.spec
-        row, col = spec.world_to_cell(x + off * nx, y + off * ny)
-        return spec.contains(row, col) and self._hits[row * spec.width + col] >= self.glass.surface_min_hits
+        c = mirror.cell_at(
+            x + off * nx, y + off * ny, spec.origin_x, spec.origin_y, spec.resolution, spec.width, spec.height
+        )
+        return c >= 0 and self._hits[c] >= self.glass.surface_min_hits
 
     def _echoed_bins(self, line: PaneLine, first: int, last: int) -> int:
         """How many of the bins first..last hold direct echoes on the line (within GLASS_BAND_M)."""
@@ -798,9 +806,7 @@ class GlassAwareMapper:
     def _mark_bins(self, line: PaneLine, first: int, last: int, out: npt.NDArray[np.bool_]) -> None:
         """Set in `out` (flat) the cells of the line's bins first..last."""
         spec = self.spec
-        ends = line.endpoints(
-            line.a_min + (first + 0.5) * spec.resolution, line.a_min + (last + 0.5) * spec.resolution
-        )
+        ends = line.endpoints(line.bin_middle(first, spec.resolution), line.bin_middle(last, spec.resolution))
         out[self._cells_along(*ends)] = True
 
     def _cells_along(self, p0: tuple[float, float], p1: tuple[float, float]) -> npt.NDArray[np.int64]:
