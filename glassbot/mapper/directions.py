@@ -28,19 +28,23 @@ _FULL = np.uint64(0xFFFF_FFFF_FFFF_FFFF)
 
 
 @njit
+def _sector(dx: float, dy: float) -> int:
+    """The sector of the direction (dx, dy), modulo 180°."""
+    a = math.atan2(dy, dx) % math.pi
+    return min(SECTORS - 1, int(a / math.pi * SECTORS))
+
+
+@njit
 def direction_bit(dx: float, dy: float) -> np.uint64:
     """The bit of the sector of the beam direction (dx, dy), modulo 180°."""
-    a = math.atan2(dy, dx) % math.pi
-    k = min(SECTORS - 1, int(a / math.pi * SECTORS))
-    return np.uint64(1) << np.uint64(k)
+    return np.uint64(1) << np.uint64(_sector(dx, dy))
 
 
 @njit
 def seen_along(mask: np.uint64, dx: float, dy: float, spread: int) -> bool:
     """Whether `mask` holds the sector of the direction (dx, dy), or one within `spread` sectors of
     it: glass returns a beam only from the directions it was seen to echo to."""
-    a = math.atan2(dy, dx) % math.pi
-    k = min(SECTORS - 1, int(a / math.pi * SECTORS))
+    k = _sector(dx, dy)
     window = np.uint64(0)
     for j in range(k - spread, k + spread + 1):
         window |= np.uint64(1) << np.uint64(j % SECTORS)
