@@ -8,12 +8,13 @@ RSSI, the tests compare with the geometry they built.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 import pytest
 
-from glassbot.config import GlassConfig, MapperConfig, Mount
+from glassbot.config import GlassConfig, MapperConfig, Mount, RobotConfig
 from glassbot.mapper import mirror
 from glassbot.mapper.directions import direction_bit
 from glassbot.mapper.geometry import sensor_pose
@@ -54,9 +55,12 @@ def drive(
     seed: int = 0,
     steps: int = 160,
     mapper: type = GlassAwareMapper,
+    spec: GridSpec | None = None,
+    each_second: Callable[[Any], None] | None = None,
 ) -> Any:
-    """Map a straight drive from `start` to `end` (heading along it) at 25 Hz, 0.2 m/s."""
-    spec = GridSpec.around(start[0], start[1], 12.0, 12.0, 0.15)
+    """Map a straight drive from `start` to `end` (heading along it) in `steps` scans at 25 Hz, on `spec`
+    (12 m × 12 m around the start), calling `each_second` with the mapper after every 25 scans."""
+    spec = spec or GridSpec.around(start[0], start[1], 12.0, 12.0, 0.15)
     m = mapper(spec, MapperConfig())
     laser = LaserModel(np.random.default_rng(seed))
     gate = MotionGate(0.01, 0.01, False)
@@ -67,6 +71,8 @@ def drive(
         result = laser.scan(w, sensor_pose(robot, MOUNT))
         scan = LaserScan(result.ranges, LMS100_ANGLE_MIN, LMS100_ANGLE_INCREMENT, i / 25.0, result.rssi)
         m.update(scan, sensor_pose(robot, MOUNT), gate(robot))
+        if each_second is not None and i % 25 == 24:
+            each_second(m)
     return m
 
 
@@ -352,8 +358,8 @@ def test_a_source_the_mapper_doubts_or_glass_seen_askew_predicts_no_miss() -> No
             0.0, 0.0, *d, np.array([t + 1.5]), np.array([np.nan]), 0.0, 1.0, 1.0, -3.0, hits, 1, hits,
             pos_x, pos_y, np.zeros(size, np.float32), np.zeros(size, np.int32), False, 0.0, *grid,
             g.min_pane_distance_m, g.end_gap_m, g.match_tolerance_m, 20.0, 8.0, np.array([np.inf]),
-            np.array([-1], np.int32), np.zeros(1, np.bool_), np.zeros(1, np.bool_), 0, False,
-            np.array([-1], np.int32), counts, doubted, np.zeros(6), glass, dirs,
+            np.array([-1], np.int32), np.zeros((0, 4)), np.zeros(1, np.bool_), np.zeros(1, np.bool_), 0,
+            False, np.array([-1], np.int32), counts, doubted, np.zeros(6), glass, dirs,
         )  # fmt: skip
         return float(counts[mirror.V_MISS].sum())
 
@@ -367,6 +373,73 @@ def test_a_source_the_mapper_doubts_or_glass_seen_askew_predicts_no_miss() -> No
     assert misses(trusted, glass) == 0.0
     dirs[c] |= direction_bit(d[0][0], -d[1][0])  # seen along the reflected ray too: it would show
     assert misses(trusted, glass) == 1.0
+
+
+def test_an_image_whose_echo_and_source_lie_behind_other_glass_is_no_evidence() -> None:
+    """A beam crosses the line y = 1 at 60°; its reflected ray meets a mapped surface 0.6 m on, and the
+    echo comes back exactly where that surface's image would be: a match. Unless both the echo and
+    the surface lie behind another found glass wall: then the echo is as well a surface seen through
+    that glass. A glass wall only the echo lies behind leaves the match."""
+    spec = GridSpec(0.15, 40, 40, -3.0, -3.0)
+    size = spec.width * spec.height
+    d = np.array([math.cos(math.radians(60.0))]), np.array([math.sin(math.radians(60.0))])
+    t = 1.0 / d[1][0]
+    hx, hy = t * d[0][0], 1.0
+    qx, qy = hx + 0.6 * d[0][0], hy - 0.6 * d[1][0]  # along the reflected ray
+    row, col = spec.world_to_cell(qx, qy)
+    c = row * spec.width + col
+    hits = np.zeros(size, np.int32)
+    hits[c] = 10
+    pos_x, pos_y = np.zeros(size, np.float32), np.zeros(size, np.float32)
+    pos_x[c], pos_y[c] = 10 * qx, 10 * qy
+    g = MapperConfig().glass
+    grid = (spec.origin_x, spec.origin_y, spec.resolution, spec.width, spec.height)
+    no_cells = np.zeros(size, np.bool_)
+
+    def matches(glass_lines: list[list[float]]) -> float:
+        counts = np.zeros((mirror.N_VERDICTS, 40), np.float32)
+        mirror.verify_line(
+            0.0, 0.0, *d, np.array([t + 0.6]), np.array([np.nan]), 0.0, 1.0, 1.0, -3.0, hits, 1, hits,
+            pos_x, pos_y, np.zeros(size, np.float32), np.zeros(size, np.int32), False, 0.0, *grid,
+            g.min_pane_distance_m, g.end_gap_m, g.match_tolerance_m, 20.0, 8.0, np.array([np.inf]),
+            np.array([-1], np.int32), np.array(glass_lines, np.float64).reshape(-1, 4),
+            np.zeros(1, np.bool_), np.zeros(1, np.bool_), 0, False, np.array([-1], np.int32), counts,
+            no_cells, np.zeros(6), no_cells, np.zeros(size, np.uint64),
+        )  # fmt: skip
+        return float(counts[mirror.V_MATCH].sum())
+
+    assert matches([]) == 1.0
+    behind_both = [1.0, 0.0, hx + 0.1, 7.0]  # x = hx + 0.1: the echo and the surface lie beyond it
+    assert matches([behind_both]) == 0.0
+    behind_the_echo = [0.0, 1.0, 1.3, 7.0]  # y = 1.3: the echo lies beyond it, the surface before it
+    assert matches([behind_the_echo]) == 1.0
+    assert matches([[*behind_both[:3], 0.0]]) == 1.0  # the line under test itself (ident 0)
+
+
+def test_down_a_corridor_along_glass_offices_no_pane_is_found_across_the_robots_lane() -> None:
+    # The built-in corridor: ten panes to the offices on the north, their partitions 2.41 m apart, the
+    # end wall beyond. Seen through the glass, one office's walls mirror another's across lines
+    # through the corridor; panes found there stood in the robot's way (a mission failed, "the free
+    # cells next to the start are cut off from the goal").
+    w = World.load("corridor")
+    start, end = (0.8, 0.9), (11.2, 0.9)
+    half = RobotConfig().inscribed_radius_m + 0.15  # the robot's half-width and a cell
+
+    def in_lane(p: tuple[float, float], q: tuple[float, float]) -> bool:
+        f = np.linspace(0.0, 1.0, 200)
+        x, y = p[0] + f * (q[0] - p[0]), p[1] + f * (q[1] - p[1])
+        return bool(((x >= start[0]) & (x <= end[0]) & (abs(y - start[1]) < half)).any())
+
+    for seed in (0, 1, 2):
+        across: list[tuple[float, float]] = []
+
+        def look(m: GlassAwareMapper) -> None:
+            across.extend(p for p, q in m.panes() if in_lane(p, q))  # noqa: B023 (called at once)
+
+        m = drive(w, start, end, seed=seed, steps=868, spec=GridSpec.around(6.0, 2.5, 16.0, 9.0, 0.15),
+                  each_second=look)  # fmt: skip
+        assert across == [], (seed, across)
+        assert found(m, (0.0, 2.0), (11.0, 2.0)) >= 0.9  # the glass wall itself is found
 
 
 def test_a_line_placed_off_its_pane_moves_onto_the_panes_own_echoes() -> None:

@@ -320,7 +320,7 @@ class GlassAwareMapper:
             return
         self._moved_scans += 1
         claimed = np.full(n, -1, dtype=np.int32)
-        doubted, glass = self._doubted_sources(), self._glass_sources()
+        doubted, glass, lines = self._doubted_sources(), self._glass_sources(), self._glass_lines()
         for line in sorted(self.lines, key=lambda line: not line.confirmed):  # the confirmed claim first
             nx, ny = line.normal
             matched = mirror.verify_line(
@@ -328,7 +328,7 @@ class GlassAwareMapper:
                 g.surface_min_hits, self._hits, self._pos_x, self._pos_y, self._rsum, self._rcount,
                 use_rssi, margin, *common,
                 g.min_pane_distance_m, g.end_gap_m, tol, cfg.d_max_m, g.no_echo_reach_m,
-                pane_t, pane_owner, ghost, too_near, line.ident, line.confirmed, claimed, line.counts,
+                pane_t, pane_owner, lines, ghost, too_near, line.ident, line.confirmed, claimed, line.counts,
                 doubted, line.own_echo, glass, self._hit_dirs,
             )  # fmt: skip
             if matched >= MATCHES_PER_VIEW:
@@ -761,6 +761,12 @@ class GlassAwareMapper:
         shaped.flags.writeable = False
         self._continued = (self._round, shaped)
         return shaped
+
+    def _glass_lines(self) -> npt.NDArray[np.float64]:
+        """The lines of the confirmed panes, as rows (nx, ny, ρ, line): a glass wall is flat, and it may
+        go on along its line where no view judged it yet."""
+        rows = [[*line.normal, line.rho, line.ident] for line in self.lines if line.confirmed]
+        return np.array(rows, dtype=np.float64).reshape(-1, 4)
 
     def _beyond_opening(self, line: PaneLine, b: int, step: int) -> tuple[int, int] | None:
         """From bin `b` on, `step` a bin: the bins (lowest, highest) that no beam judged beyond a run
