@@ -46,6 +46,9 @@ _log = log.get_logger(__name__)
 # searched for wider against the map, as after a base reconnect. Read from the scans' stamps, so that
 # a replay does the same.
 SCAN_GAP_S = 1.0
+# No pane stands where the robot's body is, within its inscribed radius less what the pose may be
+# off by (the matcher's, a few centimetres: bench/bench_missions.py).
+BODY_POSE_MARGIN_M = 0.05
 
 
 def close_range_layer(cfg: Config, grid: GridSpec) -> NearRangeObstacles:
@@ -94,6 +97,7 @@ class MapPipeline:
         mc, dc = cfg.mapper, cfg.daemon
         self.grid = grid or GridSpec.around(0.0, 0.0, mc.width_m, mc.height_m, mc.resolution_m)
         self._mount = cfg.lidar.mount
+        self._body_m = max(0.0, cfg.robot.inscribed_radius_m - BODY_POSE_MARGIN_M)
         self._diffuse_arc_deg = cfg.planner.diffuse_arc_deg
         self.mapper = make_mapper(self.grid, mc)
         self.near = close_range_layer(cfg, self.grid)
@@ -148,6 +152,8 @@ class MapPipeline:
         # WDC/SDC update (Algorithms 1-2), then the classes, with the close-range obstacles the
         # paper's mapper cannot see.
         self.mapper.update(scan, sensor, moved)
+        if isinstance(self.mapper, GlassAwareMapper):
+            self.mapper.clear_body(robot.x, robot.y, self._body_m)
         if self.near.update(scan, sensor):
             _log.debug("close-range obstacle", cells=int(self.near.blocked.size))
         self.mapper.classify(out=self.classes)

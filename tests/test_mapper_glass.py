@@ -134,6 +134,27 @@ def test_a_pane_at_45_degrees_is_found_along_its_own_line(seed: int) -> None:
     assert not (inferred & ~m.pane_cells).any() and not (inferred & echoed).any()
 
 
+def test_no_pane_stays_where_the_robots_body_is() -> None:
+    # The 45° pane above; once it is found, say the robot stands on it near its far end, where the
+    # pane is inferred from mirror images alone (as a pane confirmed across a corridor, from mirror
+    # images of the offices behind its glass wall, held the robot where it stood): the pane is cut
+    # there, over the body's width, and kept where it echoed.
+    w = world([pane((2.0, 1.0), (5.5, 4.5))])
+    body = (5.2, 4.35)
+
+    def stand_on_it(m: GlassAwareMapper) -> None:
+        if found(m, (2.0, 1.0), (5.5, 4.5)) > 0.0:
+            m.clear_body(*body, 0.14)
+
+    untouched = drive(w, (1.0, 3.0), (3.5, 5.2), steps=180)
+    assert untouched.inferred_panes[untouched.spec.world_to_cell(*body)]
+    m = drive(w, (1.0, 3.0), (3.5, 5.2), steps=180, each_second=stand_on_it)
+    assert obstacles_near(m, *body, 0.12) == 0
+    assert found(m, (2.0, 1.0), (5.5, 4.5)) >= 0.6
+    for x in (3.0, 4.5):
+        assert obstacles_near(m, x, x - 1.0, 0.15) >= 1
+
+
 def test_a_pane_with_nothing_to_mirror_is_not_invented() -> None:
     # An open hall: nothing on the robot's side within the laser's reach returns a mirror image,
     # so the method cannot find the pane (docs/glass.md: what it cannot do) — and must not invent one.

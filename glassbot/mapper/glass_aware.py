@@ -74,6 +74,9 @@ OPENING_ECHO_BINS = 3
 # A found pane's own echoes fall this far either side of it (range noise and a bias up to 3 cm): the
 # cells whose echoes lie so near a pane are its glass (`_glass_sources`).
 GLASS_BAND_M = 0.05
+# The misses that a line's bins get where the laser or the robot's body went through them: no
+# fading evidence of a pane outweighs having been there.
+BEEN_THERE_MISSES = 1000.0
 
 
 @dataclass(slots=True)
@@ -611,7 +614,23 @@ class GlassAwareMapper:
             f = d0 / (d0 - d1)
             a = (last[0] + f * (sx - last[0])) * -ny + (last[1] + f * (sy - last[1])) * nx
             b = math.floor((a - line.a_min) / self.spec.resolution)
-            line.counts[mirror.V_MISS, max(0, b - 2) : b + 3] += 1000.0
+            line.counts[mirror.V_MISS, max(0, b - 2) : b + 3] += BEEN_THERE_MISSES
+
+    def clear_body(self, x: float, y: float, radius: float) -> None:
+        """The robot's body covers the disc of `radius` around (x, y): no pane is there, and the bins
+        of every line inside it are open. A pane confirmed across the robot's own cell (a line through
+        a corridor, from mirror images of the rooms behind its glass wall) held it where it stood."""
+        res = self.spec.resolution
+        for line in self.lines:
+            nx, ny = line.normal
+            d = x * nx + y * ny - line.rho
+            if abs(d) >= radius:
+                continue
+            half = math.sqrt(radius * radius - d * d)
+            a = x * -ny + y * nx
+            b0 = math.floor((a - half - line.a_min) / res)
+            b1 = math.floor((a + half - line.a_min) / res)
+            line.counts[mirror.V_MISS, max(0, b0) : max(0, b1 + 1)] += BEEN_THERE_MISSES
 
     def _rebuild_panes(self) -> None:
         self._continued = None
