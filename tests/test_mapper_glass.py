@@ -379,8 +379,9 @@ def test_a_source_the_mapper_doubts_or_glass_seen_askew_predicts_no_miss() -> No
             0.0, 0.0, *d, np.array([t + 1.5]), np.array([np.nan]), 0.0, 1.0, 1.0, -3.0, hits, 1, hits,
             pos_x, pos_y, np.zeros(size, np.float32), np.zeros(size, np.int32), False, 0.0, *grid,
             g.min_pane_distance_m, g.end_gap_m, g.match_tolerance_m, 20.0, 8.0, np.array([np.inf]),
-            np.array([-1], np.int32), np.zeros((0, 4)), np.zeros(1, np.bool_), np.zeros(1, np.bool_), 0,
-            False, np.array([-1], np.int32), counts, doubted, np.zeros(6), glass, dirs,
+            np.array([-1], np.int32), np.zeros((0, 5)), np.zeros((0, 1), np.int8), np.zeros(1, np.bool_),
+            np.zeros(1, np.bool_), 0, False, np.array([-1], np.int32), counts, doubted, np.zeros(6), glass,
+            dirs,
         )  # fmt: skip
         return float(counts[mirror.V_MISS].sum())
 
@@ -398,9 +399,10 @@ def test_a_source_the_mapper_doubts_or_glass_seen_askew_predicts_no_miss() -> No
 
 def test_an_image_whose_echo_and_source_lie_behind_other_glass_is_no_evidence() -> None:
     """A beam crosses the line y = 1 at 60°; its reflected ray meets a mapped surface 0.6 m on, and the
-    echo comes back exactly where that surface's image would be: a match. Unless both the echo and
-    the surface lie behind another found glass wall: then the echo is as well a surface seen through
-    that glass. A glass wall only the echo lies behind leaves the match."""
+    echo comes back exactly where that surface's image would be: a match. Unless the beam and the
+    reflected ray both go on through another found glass wall: then the echo is as well a surface
+    seen through that glass. Not where that glass's line was judged open, nor where only the beam
+    goes through it."""
     spec = GridSpec(0.15, 40, 40, -3.0, -3.0)
     size = spec.width * spec.height
     d = np.array([math.cos(math.radians(60.0))]), np.array([math.sin(math.radians(60.0))])
@@ -416,25 +418,29 @@ def test_an_image_whose_echo_and_source_lie_behind_other_glass_is_no_evidence() 
     g = MapperConfig().glass
     grid = (spec.origin_x, spec.origin_y, spec.resolution, spec.width, spec.height)
     no_cells = np.zeros(size, np.bool_)
+    n_bins, a_min = 80, -6.0
 
-    def matches(glass_lines: list[list[float]]) -> float:
+    def matches(glass_lines: list[list[float]], state: int = 0) -> float:
         counts = np.zeros((mirror.N_VERDICTS, 40), np.float32)
+        states = np.full((len(glass_lines), n_bins), state, np.int8)
         mirror.verify_line(
             0.0, 0.0, *d, np.array([t + 0.6]), np.array([np.nan]), 0.0, 1.0, 1.0, -3.0, hits, 1, hits,
             pos_x, pos_y, np.zeros(size, np.float32), np.zeros(size, np.int32), False, 0.0, *grid,
             g.min_pane_distance_m, g.end_gap_m, g.match_tolerance_m, 20.0, 8.0, np.array([np.inf]),
-            np.array([-1], np.int32), np.array(glass_lines, np.float64).reshape(-1, 4),
+            np.array([-1], np.int32), np.array(glass_lines, np.float64).reshape(-1, 5), states,
             np.zeros(1, np.bool_), np.zeros(1, np.bool_), 0, False, np.array([-1], np.int32), counts,
             no_cells, np.zeros(6), no_cells, np.zeros(size, np.uint64),
         )  # fmt: skip
         return float(counts[mirror.V_MATCH].sum())
 
     assert matches([]) == 1.0
-    behind_both = [1.0, 0.0, hx + 0.1, 7.0]  # x = hx + 0.1: the echo and the surface lie beyond it
-    assert matches([behind_both]) == 0.0
-    behind_the_echo = [0.0, 1.0, 1.3, 7.0]  # y = 1.3: the echo lies beyond it, the surface before it
-    assert matches([behind_the_echo]) == 1.0
-    assert matches([[*behind_both[:3], 0.0]]) == 1.0  # the line under test itself (ident 0)
+    through_both = [1.0, 0.0, hx + 0.1, 7.0, a_min]  # x = hx + 0.1: the echo and the surface beyond it
+    assert matches([through_both]) == 0.0
+    assert matches([through_both], state=1) == 0.0  # a pane there
+    assert matches([through_both], state=-1) == 1.0  # judged open there: no glass to see through
+    through_the_beam = [0.0, 1.0, 1.3, 7.0, a_min]  # y = 1.3: the echo beyond it, the surface before it
+    assert matches([through_the_beam]) == 1.0
+    assert matches([[*through_both[:3], 0.0, a_min]]) == 1.0  # the line under test itself (ident 0)
 
 
 def test_down_a_corridor_along_glass_offices_no_pane_is_found_across_the_robots_lane() -> None:

@@ -323,7 +323,8 @@ class GlassAwareMapper:
             return
         self._moved_scans += 1
         claimed = np.full(n, -1, dtype=np.int32)
-        doubted, glass, lines = self._doubted_sources(), self._glass_sources(), self._glass_lines()
+        doubted, glass = self._doubted_sources(), self._glass_sources()
+        lines, states = self._glass_lines()
         for line in sorted(self.lines, key=lambda line: not line.confirmed):  # the confirmed claim first
             nx, ny = line.normal
             matched = mirror.verify_line(
@@ -331,8 +332,8 @@ class GlassAwareMapper:
                 g.surface_min_hits, self._hits, self._pos_x, self._pos_y, self._rsum, self._rcount,
                 use_rssi, margin, *common,
                 g.min_pane_distance_m, g.end_gap_m, tol, cfg.d_max_m, g.no_echo_reach_m,
-                pane_t, pane_owner, lines, ghost, too_near, line.ident, line.confirmed, claimed, line.counts,
-                doubted, line.own_echo, glass, self._hit_dirs,
+                pane_t, pane_owner, lines, states, ghost, too_near, line.ident, line.confirmed, claimed,
+                line.counts, doubted, line.own_echo, glass, self._hit_dirs,
             )  # fmt: skip
             if matched >= MATCHES_PER_VIEW:
                 line.seen_from(sx, sy)
@@ -781,11 +782,20 @@ class GlassAwareMapper:
         self._continued = (self._round, shaped)
         return shaped
 
-    def _glass_lines(self) -> npt.NDArray[np.float64]:
-        """The lines of the confirmed panes, as rows (nx, ny, ρ, line): a glass wall is flat, and it may
-        go on along its line where no view judged it yet."""
-        rows = [[*line.normal, line.rho, line.ident] for line in self.lines if line.confirmed]
-        return np.array(rows, dtype=np.float64).reshape(-1, 4)
+    def _glass_lines(self) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int8]]:
+        """The lines of the confirmed panes, as rows (nx, ny, ρ, line, a_min), and where along each the
+        glass wall is, a row of bins each (1: there): from its first found pane to its last. Between
+        them a glass wall is one wall, whose bins judged open there are mostly misses of ghosts too
+        faint to report (beside the posts of `corridor`'s glass wall), rarely doors."""
+        lines = [x for x in self.lines if x.confirmed and x.state.shape[0] == x.counts.shape[1]]
+        rows = [[*line.normal, line.rho, line.ident, line.a_min] for line in lines]
+        n_bins = lines[0].state.shape[0] if lines else 0
+        walls = np.full((len(lines), n_bins), -1, dtype=np.int8)
+        for wall, line in zip(walls, lines, strict=True):
+            panes = np.flatnonzero(line.state > 0)
+            if panes.size:
+                wall[panes[0] : panes[-1] + 1] = 1
+        return np.array(rows, dtype=np.float64).reshape(-1, 5), walls
 
     def _beyond_opening(self, line: PaneLine, b: int, step: int) -> tuple[int, int] | None:
         """From bin `b` on, `step` a bin: the bins (lowest, highest) that no beam judged beyond a run

@@ -415,6 +415,7 @@ def verify_line(  # noqa: PLR0917 (a numba kernel)
     pane_t: FloatArray,
     pane_owner: I32Array,
     glass_lines: FloatArray,
+    glass_state: npt.NDArray[np.int8],
     ghost: npt.NDArray[np.bool_],
     too_near: npt.NDArray[np.bool_],
     owner: int,
@@ -442,12 +443,13 @@ def verify_line(  # noqa: PLR0917 (a numba kernel)
     Σa, Σa², Σao], where the glass itself lies, and whether along this line. A `glass` source (a found
     pane's own echoes) met along a direction it never echoed to (`hit_dirs`) gives no verdict: from
     there the glass passes the ray on and shows no image, and the misses predicted from another
-    screen's own echoes eroded a pane seen between two parallel screens (docs/glass.md). A beam whose
-    echo and source both lie beyond the line of another found glass (`glass_lines`) gives no verdict:
-    the echo is a surface seen through that glass as well as an image in this line (and the glass
-    may go on where no view judged it yet). Rooms behind a glass wall repeat (offices of one width):
-    their walls mirror one another across lines through the corridor, and those views confirmed panes
-    across it that the robot could not pass. Returns this scan's matches."""
+    screen's own echoes eroded a pane seen between two parallel screens (docs/glass.md). A beam that
+    goes on through another found glass where its reflection would go through that glass too
+    (`glass_lines`, `glass_state`: the glass's line, where no view judged it open) gives no verdict:
+    its echo is a surface seen through that glass as well as an image in this line. Rooms behind a
+    glass wall repeat (offices of one width): their walls mirror one another across lines through the
+    corridor, and those views confirmed panes across it that the robot could not pass. Returns this
+    scan's matches."""
     n_bins = counts.shape[1]
     matches = 0
     ux = -ny
@@ -511,7 +513,7 @@ def verify_line(  # noqa: PLR0917 (a numba kernel)
         if runs_along(px, py, nx, ny, surface, surface_min, origin_x, origin_y, res, width, height):
             continue  # its own mirror image wherever the line lies: no verdict on where
         m = (px - hx) * mx + (py - hy) * my  # to the surface itself, not to where the ray enters its cell
-        if behind_same_glass(hx, hy, dx, dy, reach - tol, mx, my, m, glass_lines, owner):
+        if behind_same_glass(hx, hy, dx, dy, reach - tol, mx, my, m, glass_lines, glass_state, owner, res):
             continue  # the echo and the image both behind that glass: seen through it
         if not echo:
             if not doubted[c]:
@@ -540,19 +542,31 @@ def behind_same_glass(  # noqa: PLR0917 (a numba kernel)
     my: float,
     m: float,
     glass_lines: FloatArray,
+    glass_state: npt.NDArray[np.int8],
     owner: int,
+    res: float,
 ) -> bool:
-    """Whether the beam's echo, `reach` on from (hx, hy) along d, and the source its reflection there
-    meets, `m` along (mx, my), both lie beyond the line of one other found glass, seen from (hx, hy)
-    (`glass_lines` rows: nx, ny, ρ, line)."""
+    """Whether the beam, `reach` on from (hx, hy) along d, and its reflection there, `m` along
+    (mx, my), both go through one other found glass: its line (`glass_lines` rows nx, ny, ρ, line,
+    a_min) where its bins (`glass_state`, a row each, one cell long) are not judged open."""
     for p in range(glass_lines.shape[0]):
         if int(glass_lines[p, 3]) == owner:
             continue
-        nx, ny, rho = glass_lines[p, 0], glass_lines[p, 1], glass_lines[p, 2]
-        here = hx * nx + hy * ny - rho
-        echo = (hx + reach * dx) * nx + (hy + reach * dy) * ny - rho
-        source = (hx + m * mx) * nx + (hy + m * my) * ny - rho
-        if here * echo < 0.0 and here * source < 0.0:
+        nx, ny, rho, a_min = glass_lines[p, 0], glass_lines[p, 1], glass_lines[p, 2], glass_lines[p, 4]
+        here = rho - (hx * nx + hy * ny)
+        through = 0
+        for ex, ey, length in ((dx, dy, reach), (mx, my, m)):
+            en = ex * nx + ey * ny
+            if abs(en) < 1e-9:
+                break
+            t = here / en
+            if not 0.0 < t < length:
+                break
+            b = math.floor(((hx + t * ex) * -ny + (hy + t * ey) * nx - a_min) / res)
+            if b < 0 or b >= glass_state.shape[1] or glass_state[p, b] < 0:
+                break
+            through += 1
+        if through == 2:
             return True
     return False
 
@@ -1020,7 +1034,8 @@ def compile_kernels() -> None:
     f32 = np.zeros(w * h, dtype=np.float32)
     cells = np.zeros(w * h, dtype=np.bool_)
     panes = np.array([[0.0, 1.0, 0.3, -1.0, 1.0, 0.0]])
-    glass_lines = np.array([[0.0, 1.0, 0.3, 0.0]])
+    glass_lines = np.array([[0.0, 1.0, 0.3, 0.0, -1.0]])
+    glass_state = np.zeros((1, 20), dtype=np.int8)
     grid = (0.0, 0.0, 0.15, w, h)
     owner = np.full(n, -1, dtype=np.int32)
     pane_t = np.full(n, np.inf)
@@ -1030,7 +1045,7 @@ def compile_kernels() -> None:
     )  # fmt: skip
     verify_line(
         0.1, 0.1, d, d, d, f, 0.0, 1.0, 0.3, -1.0, i32, 1, i32, f32, f32, f32, i32, True, 1.0, *grid,
-        0.1, 0.1, 0.1, 5.0, 5.0, pane_t, owner, glass_lines, b, b, 1, True, owner.copy(),
+        0.1, 0.1, 0.1, 5.0, 5.0, pane_t, owner, glass_lines, glass_state, b, b, 1, True, owner.copy(),
         np.zeros((N_VERDICTS, 20), np.float32), cells, np.zeros(6), cells, np.zeros(w * h, np.uint64),
     )  # fmt: skip
     explain_beams(
