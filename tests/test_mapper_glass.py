@@ -8,7 +8,7 @@ RSSI, the tests compare with the geometry they built.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -351,93 +351,91 @@ def test_a_lines_bins_seen_through_a_pane_are_unjudged_and_the_rest_kept() -> No
     assert (state == 1).all()
 
 
+class OneBeam:
+    """One beam from the origin crossing the line y = 1 at 60°, the reflected ray there meeting a
+    mapped surface 0.6 m on (cell `source`), judged by `mirror.verify_line` on a 6 m × 6 m grid."""
+
+    def __init__(self) -> None:
+        self.spec = spec = GridSpec(0.15, 40, 40, -3.0, -3.0)
+        self.size = size = spec.width * spec.height
+        self.d = np.array([math.cos(math.radians(60.0))]), np.array([math.sin(math.radians(60.0))])
+        self.t = 1.0 / self.d[1][0]  # to the line
+        self.hx = self.t * self.d[0][0]
+        qx, qy = self.hx + 0.6 * self.d[0][0], 1.0 - 0.6 * self.d[1][0]  # along the reflected ray
+        row, col = spec.world_to_cell(qx, qy)
+        self.source = row * spec.width + col
+        self.hits = np.zeros(size, np.int32)
+        self.hits[self.source] = 10
+        self.pos_x, self.pos_y = np.zeros(size, np.float32), np.zeros(size, np.float32)
+        self.pos_x[self.source], self.pos_y[self.source] = 10 * qx, 10 * qy
+
+    def verdicts(
+        self,
+        echo_past_m: float,
+        *,
+        doubted: np.ndarray | None = None,
+        glass: np.ndarray | None = None,
+        dirs: np.ndarray | None = None,
+        glass_lines: Sequence[Sequence[float]] = (),
+        glass_state: int = 0,
+    ) -> np.ndarray:
+        """The counts per verdict, the echo `echo_past_m` beyond the line."""
+        spec, size, g = self.spec, self.size, MapperConfig().glass
+        none = np.zeros(size, np.bool_)
+        counts = np.zeros((mirror.N_VERDICTS, 40), np.float32)
+        states = np.full((len(glass_lines), 80), glass_state, np.int8)
+        mirror.verify_line(
+            0.0, 0.0, *self.d, np.array([self.t + echo_past_m]), np.array([np.nan]), 0.0, 1.0, 1.0, -3.0,
+            self.hits, 1, self.hits, self.pos_x, self.pos_y, np.zeros(size, np.float32),
+            np.zeros(size, np.int32), False, 0.0, spec.origin_x, spec.origin_y, spec.resolution,
+            spec.width, spec.height, g.min_pane_distance_m, g.end_gap_m, g.match_tolerance_m, 20.0, 8.0,
+            np.array([np.inf]), np.array([-1], np.int32), np.array(glass_lines, np.float64).reshape(-1, 5),
+            states, np.zeros(1, np.bool_), np.zeros(1, np.bool_), 0, False, np.array([-1], np.int32),
+            counts, none if doubted is None else doubted, np.zeros(6), none if glass is None else glass,
+            np.zeros(size, np.uint64) if dirs is None else dirs,
+        )  # fmt: skip
+        return counts
+
+
 def test_a_source_the_mapper_doubts_or_glass_seen_askew_predicts_no_miss() -> None:
     """A beam crosses the line y = 1 at 60° and echoes 1.5 m past it; the reflected ray meets a mapped
     surface 0.6 m from the line, whose ghost would have come first: a miss, unless the mapper doubts
     that surface (its echoes as weak as a mirror image's), or it is glass (a found pane's own echoes)
     that echoed only to directions far from the reflected ray's: glass passes such a ray on."""
-    spec = GridSpec(0.15, 40, 40, -3.0, -3.0)
-    size = spec.width * spec.height
-    d = np.array([math.cos(math.radians(60.0))]), np.array([math.sin(math.radians(60.0))])
-    t = 1.0 / d[1][0]
-    hx, hy = t * d[0][0], 1.0
-    qx, qy = hx + 0.6 * d[0][0], hy - 0.6 * d[1][0]  # along the reflected ray
-    row, col = spec.world_to_cell(qx, qy)
-    c = row * spec.width + col
-    hits = np.zeros(size, np.int32)
-    hits[c] = 10
-    pos_x, pos_y = np.zeros(size, np.float32), np.zeros(size, np.float32)
-    pos_x[c], pos_y[c] = 10 * qx, 10 * qy
-    g = MapperConfig().glass
-    grid = (spec.origin_x, spec.origin_y, spec.resolution, spec.width, spec.height)
+    beam = OneBeam()
+    c = beam.source
 
-    no_glass, dirs = np.zeros(size, np.bool_), np.zeros(size, np.uint64)
+    def misses(**sources: np.ndarray) -> float:
+        return float(beam.verdicts(1.5, **sources)[mirror.V_MISS].sum())
 
-    def misses(doubted: np.ndarray, glass: np.ndarray = no_glass) -> float:
-        counts = np.zeros((mirror.N_VERDICTS, 40), np.float32)
-        mirror.verify_line(
-            0.0, 0.0, *d, np.array([t + 1.5]), np.array([np.nan]), 0.0, 1.0, 1.0, -3.0, hits, 1, hits,
-            pos_x, pos_y, np.zeros(size, np.float32), np.zeros(size, np.int32), False, 0.0, *grid,
-            g.min_pane_distance_m, g.end_gap_m, g.match_tolerance_m, 20.0, 8.0, np.array([np.inf]),
-            np.array([-1], np.int32), np.zeros((0, 5)), np.zeros((0, 1), np.int8), np.zeros(1, np.bool_),
-            np.zeros(1, np.bool_), 0, False, np.array([-1], np.int32), counts, doubted, np.zeros(6), glass,
-            dirs,
-        )  # fmt: skip
-        return float(counts[mirror.V_MISS].sum())
-
-    trusted = np.zeros(size, np.bool_)
-    assert misses(trusted) == 1.0
-    doubted = trusted.copy()
+    assert misses() == 1.0
+    doubted = np.zeros(beam.size, np.bool_)
     doubted[c] = True
-    assert misses(doubted) == 0.0
-    glass = doubted
+    assert misses(doubted=doubted) == 0.0
+    dirs = np.zeros(beam.size, np.uint64)
     dirs[c] = direction_bit(0.0, 1.0)  # seen square on from below: the reflected ray runs at 30° to that
-    assert misses(trusted, glass) == 0.0
-    dirs[c] |= direction_bit(d[0][0], -d[1][0])  # seen along the reflected ray too: it would show
-    assert misses(trusted, glass) == 1.0
+    assert misses(glass=doubted, dirs=dirs) == 0.0
+    dirs[c] |= direction_bit(beam.d[0][0], -beam.d[1][0])  # seen along the reflected ray too: it would show
+    assert misses(glass=doubted, dirs=dirs) == 1.0
 
 
 def test_an_image_whose_echo_and_source_lie_behind_other_glass_is_no_evidence() -> None:
     """A beam crosses the line y = 1 at 60°; its reflected ray meets a mapped surface 0.6 m on, and the
     echo comes back exactly where that surface's image would be: a match. Unless the beam and the
     reflected ray both go on through another found glass wall: then the echo is as well a surface
-    seen through that glass. Not where that glass's line was judged open, nor where only the beam
-    goes through it."""
-    spec = GridSpec(0.15, 40, 40, -3.0, -3.0)
-    size = spec.width * spec.height
-    d = np.array([math.cos(math.radians(60.0))]), np.array([math.sin(math.radians(60.0))])
-    t = 1.0 / d[1][0]
-    hx, hy = t * d[0][0], 1.0
-    qx, qy = hx + 0.6 * d[0][0], hy - 0.6 * d[1][0]  # along the reflected ray
-    row, col = spec.world_to_cell(qx, qy)
-    c = row * spec.width + col
-    hits = np.zeros(size, np.int32)
-    hits[c] = 10
-    pos_x, pos_y = np.zeros(size, np.float32), np.zeros(size, np.float32)
-    pos_x[c], pos_y[c] = 10 * qx, 10 * qy
-    g = MapperConfig().glass
-    grid = (spec.origin_x, spec.origin_y, spec.resolution, spec.width, spec.height)
-    no_cells = np.zeros(size, np.bool_)
-    n_bins, a_min = 80, -6.0
+    seen through that glass. Not where that wall is not (its bins there not part of it), nor where
+    only the beam goes through it."""
+    beam = OneBeam()
 
-    def matches(glass_lines: list[list[float]], state: int = 0) -> float:
-        counts = np.zeros((mirror.N_VERDICTS, 40), np.float32)
-        states = np.full((len(glass_lines), n_bins), state, np.int8)
-        mirror.verify_line(
-            0.0, 0.0, *d, np.array([t + 0.6]), np.array([np.nan]), 0.0, 1.0, 1.0, -3.0, hits, 1, hits,
-            pos_x, pos_y, np.zeros(size, np.float32), np.zeros(size, np.int32), False, 0.0, *grid,
-            g.min_pane_distance_m, g.end_gap_m, g.match_tolerance_m, 20.0, 8.0, np.array([np.inf]),
-            np.array([-1], np.int32), np.array(glass_lines, np.float64).reshape(-1, 5), states,
-            np.zeros(1, np.bool_), np.zeros(1, np.bool_), 0, False, np.array([-1], np.int32), counts,
-            no_cells, np.zeros(6), no_cells, np.zeros(size, np.uint64),
-        )  # fmt: skip
+    def matches(glass_lines: list[list[float]], state: int = 1) -> float:
+        counts = beam.verdicts(0.6, glass_lines=glass_lines, glass_state=state)
         return float(counts[mirror.V_MATCH].sum())
 
+    a_min = -6.0  # the walls' bins, from
     assert matches([]) == 1.0
-    through_both = [1.0, 0.0, hx + 0.1, 7.0, a_min]  # x = hx + 0.1: the echo and the surface beyond it
+    through_both = [1.0, 0.0, beam.hx + 0.1, 7.0, a_min]  # x = hx + 0.1: the echo and the surface beyond
     assert matches([through_both]) == 0.0
-    assert matches([through_both], state=1) == 0.0  # a pane there
-    assert matches([through_both], state=-1) == 1.0  # judged open there: no glass to see through
+    assert matches([through_both], state=-1) == 1.0  # not part of the wall there: no glass to see through
     through_the_beam = [0.0, 1.0, 1.3, 7.0, a_min]  # y = 1.3: the echo beyond it, the surface before it
     assert matches([through_the_beam]) == 1.0
     assert matches([[*through_both[:3], 0.0, a_min]]) == 1.0  # the line under test itself (ident 0)
