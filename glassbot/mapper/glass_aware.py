@@ -120,6 +120,15 @@ class PaneLine:
         """The bins b0 .. b1 - 1 of the stretch a0..a1 of the line (bins `res` long)."""
         return round((a0 - self.a_min) / res), round((a1 - self.a_min) / res)
 
+    def bin_at(self, a: float, res: float) -> int:
+        """The bin that holds the along-coordinate `a` (it may lie off the line's bins)."""
+        return math.floor((a - self.a_min) / res)
+
+    @property
+    def judged(self) -> bool:
+        """Whether its bins have states yet (`GlassAwareMapper._segments` sizes them)."""
+        return bool(self.state.shape[0] == self.counts.shape[1])
+
     def bin_middle(self, b: int, res: float) -> float:
         """The along-coordinate of bin `b`'s middle."""
         return self.a_min + (b + 0.5) * res
@@ -187,6 +196,7 @@ class GlassAwareMapper:
         self._moved_scans = 0
         self._round = 0
         self._continued: tuple[int, npt.NDArray[np.bool_]] | None = None  # (round, continuations())
+        self._walls: tuple[int, tuple[npt.NDArray[np.float64], npt.NDArray[np.int8]]] | None = None
         self._panes = np.zeros((0, 6), dtype=np.float64)
         self._segment_buffer = np.zeros((0, 2))  # mirror.line_segments' output
         self._last_sensor: tuple[float, float] | None = None
@@ -614,7 +624,7 @@ class GlassAwareMapper:
                 continue
             f = d0 / (d0 - d1)
             a = (last[0] + f * (sx - last[0])) * -ny + (last[1] + f * (sy - last[1])) * nx
-            b = math.floor((a - line.a_min) / self.spec.resolution)
+            b = line.bin_at(a, self.spec.resolution)
             line.counts[mirror.V_MISS, max(0, b - 2) : b + 3] += BEEN_THERE_MISSES
 
     def clear_body(self, x: float, y: float, radius: float) -> None:
@@ -629,8 +639,7 @@ class GlassAwareMapper:
                 continue
             half = math.sqrt(radius * radius - d * d)
             a = x * -ny + y * nx
-            b0 = math.floor((a - half - line.a_min) / res)
-            b1 = math.floor((a + half - line.a_min) / res)
+            b0, b1 = line.bin_at(a - half, res), line.bin_at(a + half, res)
             line.counts[mirror.V_MISS, max(0, b0) : max(0, b1 + 1)] += BEEN_THERE_MISSES
 
     def _rebuild_panes(self) -> None:
@@ -766,7 +775,7 @@ class GlassAwareMapper:
         res = self.spec.resolution
         out = np.zeros(self.spec.width * self.spec.height, dtype=np.bool_)
         for line in self.lines if self.glass.continuation_m > 0.0 else []:
-            if not line.confirmed or line.state.shape[0] != line.counts.shape[1]:
+            if not (line.confirmed and line.judged):
                 continue
             for a0, a1 in line.segments:
                 first, end = line.bins(a0, a1, res)
@@ -786,8 +795,11 @@ class GlassAwareMapper:
         """The lines of the confirmed panes, as rows (nx, ny, ρ, line, a_min), and where along each the
         glass wall is, a row of bins each (1: there): from its first found pane to its last. Between
         them a glass wall is one wall, whose bins judged open there are mostly misses of ghosts too
-        faint to report (beside the posts of `corridor`'s glass wall), rarely doors."""
-        lines = [x for x in self.lines if x.confirmed and x.state.shape[0] == x.counts.shape[1]]
+        faint to report (beside the posts of `corridor`'s glass wall), rarely doors. The same arrays
+        until the next round."""
+        if self._walls is not None and self._walls[0] == self._round:
+            return self._walls[1]  # the lines, their places and their bins change only in a round
+        lines = [x for x in self.lines if x.confirmed and x.judged]
         rows = [[*line.normal, line.rho, line.ident, line.a_min] for line in lines]
         n_bins = lines[0].state.shape[0] if lines else 0
         walls = np.full((len(lines), n_bins), -1, dtype=np.int8)
@@ -795,7 +807,8 @@ class GlassAwareMapper:
             panes = np.flatnonzero(line.state > 0)
             if panes.size:
                 wall[panes[0] : panes[-1] + 1] = 1
-        return np.array(rows, dtype=np.float64).reshape(-1, 5), walls
+        self._walls = (self._round, (np.array(rows, dtype=np.float64).reshape(-1, 5), walls))
+        return self._walls[1]
 
     def _beyond_opening(self, line: PaneLine, b: int, step: int) -> tuple[int, int] | None:
         """From bin `b` on, `step` a bin: the bins (lowest, highest) that no beam judged beyond a run
