@@ -184,6 +184,13 @@ class GlassConfig(_Section, frozen=True):
     # The verdicts fade by this factor every round, so a bin is judged on what recent beams saw.
     evidence_decay: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.98
     confirm_matches: Positive = 60.0
+    # A stretch becomes a pane only when its matches outnumber this many times its "ghosts" as strong
+    # as their sources (within rssi_margin_decades), and stays one down to half of it. Under full
+    # speckle (exponential fading) a clean pane whose R² is a decade down, as at 78° (the steepest
+    # incidence verified), gives 6 matches to a strong one; a real wall that mirrors another in a
+    # symmetric room (a corner's bisector) gives about 2, unless seen far more grazing than its
+    # "source".
+    weak_ratio: Positive = 4.0
     max_gap_bins: Annotated[int, msgspec.Meta(ge=0)] = 2
     # A pane spans at least this many supporting bins (cells): 0.6 m at 15 cm.
     min_pane_bins: Annotated[int, msgspec.Meta(ge=1)] = 4

@@ -88,6 +88,13 @@ def distance_to_line(p: tuple[float, float], a: tuple[float, float], b: tuple[fl
     return abs((bx - ax) * (ay - p[1]) - (ax - p[0]) * (by - ay)) / math.hypot(bx - ax, by - ay)
 
 
+def distance_to_segment(p: tuple[float, float], a: tuple[float, float], b: tuple[float, float]) -> float:
+    (ax, ay), (bx, by) = a, b
+    vx, vy = bx - ax, by - ay
+    t = min(1.0, max(0.0, ((p[0] - ax) * vx + (p[1] - ay) * vy) / (vx * vx + vy * vy)))
+    return math.hypot(ax + t * vx - p[0], ay + t * vy - p[1])
+
+
 def found(m: GlassAwareMapper, a: tuple[float, float], b: tuple[float, float], tol: float = 0.08) -> float:
     """How much of the true pane a-b (m) the found panes cover, counting those within `tol` of it."""
     length = math.hypot(b[0] - a[0], b[1] - a[1])
@@ -205,6 +212,27 @@ def test_a_pane_bounded_by_a_post_ends_where_the_post_begins() -> None:
     # line are a cell long, not aligned with the grid; the post's cell begins at x = 3.0.
     assert 2.85 < xs[1] <= 3.0
     assert xs[0] <= 1.05
+
+
+def test_a_stretch_whose_ghosts_are_often_as_strong_as_their_sources_is_no_pane() -> None:
+    # Evidence for a pane along y = 3, x 1-3: per bin 40 matches and `strong` echoes where the images
+    # belong but as strong as their sources. A mirror's images are R² weaker, rarely within the margin;
+    # a wall that mirrors another in a symmetric room gives a strong one to about two matches. A line
+    # becomes a pane at 4 matches to a strong one, and a found pane stays one down to 2.
+    def segments(strong: float, confirmed: bool) -> list[tuple[float, float]]:
+        m = GlassAwareMapper(GridSpec(0.15, 40, 40, 0.0, 0.0), MapperConfig())
+        line = m._new_line(math.pi / 2.0, 3.0)
+        line.confirmed = confirmed
+        for x in np.arange(1.05, 3.0, 0.15):  # along-coordinate a = -x on this line
+            b = math.floor((-x - line.a_min) / m.spec.resolution)
+            line.counts[mirror.V_MATCH, b] = 40.0
+            line.counts[mirror.V_STRONG, b] = strong
+        return m._segments(line)
+
+    assert segments(5.0, confirmed=False)
+    assert not segments(13.0, confirmed=False)
+    assert segments(13.0, confirmed=True)
+    assert not segments(25.0, confirmed=True)
 
 
 def screen_with_door(
@@ -465,6 +493,34 @@ def test_down_a_corridor_along_glass_offices_no_pane_is_found_across_the_robots_
                   each_second=look)  # fmt: skip
         assert across == [], (seed, across)
         assert found(m, (0.0, 2.0), (11.0, 2.0)) >= 0.9  # the glass wall itself is found
+
+
+def test_a_rooms_corner_mirrors_its_walls_into_each_other_but_is_no_pane() -> None:
+    # The built-in glass room, method 2 (towards the glass at 45°, then along it): across a corner's
+    # bisector one wall is the exact mirror image of the other, so every beam there matches, and
+    # under full speckle a third of the near wall's echoes come 0.7 decades under their "sources"
+    # on the far one. Panes were found on those bisectors, across the lanes round the glass room.
+    # A mirror's images are weaker than that nearly always: no pane off the glass.
+    from glassbot.evaluation.evaluate import EvalSettings, eval_grid, simulate_world
+    from glassbot.evaluation.simulate import build_map
+
+    w = World.load("glass_room")
+    glass = [(a, b) for a, b, is_glass in zip(
+        zip(w.segments.ax, w.segments.ay, strict=True), zip(w.segments.bx, w.segments.by, strict=True),
+        w.segments.glass, strict=True) if is_glass]  # fmt: skip
+
+    def on_glass(p: tuple[float, float]) -> bool:
+        return any(distance_to_segment(p, a, b) < 0.2 for a, b in glass)
+
+    for seed in (0, 1):
+        settings = EvalSettings(seed=seed, method=2)
+        spec = eval_grid(w, settings.config.mapper.resolution_m)
+        runs = simulate_world(w, settings)
+        m = build_map(runs.glass, GlassAwareMapper, spec, settings.config.mapper, settings.config.daemon)
+        panes = m.panes()
+        off = [(p, q) for p, q in panes if not all(map(on_glass, (p, q, np.add(p, q) / 2.0)))]
+        assert off == [], (seed, off)
+        assert sum(math.dist(p, q) for p, q in panes) >= 1.8  # the west wall: 2.1 m of glass by its door
 
 
 def test_a_line_placed_off_its_pane_moves_onto_the_panes_own_echoes() -> None:

@@ -589,11 +589,13 @@ class GlassAwareMapper:
         `support_ratio` times as often as beams passed beyond them; a post or frame on the line (direct
         echoes) joins the panes either side of it; a gap of bins not judged open is bridged up to
         `max_gap_bins`. Bins are judged only once their fading evidence reaches `bin_min_matches`. A
-        run is a pane when `min_pane_bins` of its bins support one and, for a line not yet confirmed,
-        they hold `confirm_matches` matches and no more "ghosts" as strong as their sources than
-        matches (a symmetric room, no mirror). Widened to a post or frame within `frame_reach_m`, the
-        pane ends where that bin begins: the post's cell is an obstacle of its own (its echoes), and a
-        pane drawn across it would reach a bin past it, into a doorway beside the post.
+        run is a pane when `min_pane_bins` of its bins support one, they hold `weak_ratio` times more
+        matches than "ghosts" as strong as their sources (half that once the line is confirmed: a
+        symmetric room is no mirror, and corners' bisectors were confirmed at two matches to a
+        strong one, and stayed) and, for a line not yet confirmed, `confirm_matches` matches.
+        Widened to a post or frame within `frame_reach_m`, the pane ends where that bin begins: the
+        post's cell is an obstacle of its own (its echoes), and a pane drawn across it would reach a
+        bin past it, into a doorway beside the post.
         """
         g, spec = self.glass, self.spec
         n_bins = line.counts.shape[1]
@@ -605,8 +607,8 @@ class GlassAwareMapper:
         n = mirror.line_segments(
             line.counts, line.state, line.confirmed, nx, ny, line.rho, line.a_min, self._hits,
             g.surface_min_hits, spec.origin_x, spec.origin_y, spec.resolution, spec.width, spec.height,
-            g.bin_min_matches, g.support_ratio, g.min_pane_bins, g.confirm_matches, g.max_gap_bins,
-            math.ceil(g.frame_reach_m / spec.resolution), self._segment_buffer,
+            g.bin_min_matches, g.support_ratio, g.min_pane_bins, g.confirm_matches, g.weak_ratio,
+            g.max_gap_bins, math.ceil(g.frame_reach_m / spec.resolution), self._segment_buffer,
         )  # fmt: skip
         return [(float(a0), float(a1)) for a0, a1 in self._segment_buffer[:n]]
 

@@ -902,6 +902,7 @@ def line_segments(  # noqa: PLR0917 (a numba kernel)
     support_ratio: float,
     min_pane_bins: int,
     confirm_matches: float,
+    weak_ratio: float,
     max_gap_bins: int,
     frame_bins: int,
     out: FloatArray,
@@ -951,14 +952,15 @@ def line_segments(  # noqa: PLR0917 (a numba kernel)
                     b0 = k
         if inside < min_pane_bins:
             continue
-        if not confirmed:
-            matched = 0.0
-            strong = 0.0
-            for k in range(b0, b1 + 1):
-                matched += counts[V_MATCH, k]
-                strong += counts[V_STRONG, k]
-            if matched < confirm_matches or strong > matched:
-                continue  # too little evidence, or "ghosts" as strong as their sources: no mirror
+        matched = 0.0
+        strong = 0.0
+        for k in range(b0, b1 + 1):
+            matched += counts[V_MATCH, k]
+            strong += counts[V_STRONG, k]
+        if matched < (0.5 * weak_ratio if confirmed else weak_ratio) * strong:
+            continue  # too many "ghosts" as strong as their sources: no mirror, a symmetric room
+        if not confirmed and matched < confirm_matches:
+            continue  # too little evidence yet
         w0 = _frame_end(b0, -1, solid, refuted, frame_bins)
         w1 = _frame_end(b1, 1, solid, refuted, frame_bins)
         out[n_out, 0] = a_min + (w0 + 1 if w0 < b0 else b0) * res
@@ -1065,7 +1067,7 @@ def compile_kernels() -> None:
     vote_mode(np.zeros((4, 2)), 0.1, 0.1, 0.1, 0.1, np.linspace(-0.1, 0.1, 3), np.linspace(0.0, 0.2, 3))
     line_segments(
         np.zeros((N_VERDICTS, 20), np.float32), np.zeros(20, np.int8), False, 0.0, 1.0, 0.3, -1.0, i32, 1,
-        *grid, 6.0, 0.5, 4, 60.0, 2, 2, np.zeros((20, 2)),
+        *grid, 6.0, 0.5, 4, 60.0, 4.0, 2, 2, np.zeros((20, 2)),
     )  # fmt: skip
     unjudge_seen_through(
         np.ones(20, np.int8), np.zeros((N_VERDICTS, 20), np.float32), 0.0, 1.0, 0.3, -1.0, 0.1, 0.0, 0.0,
