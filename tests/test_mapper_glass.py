@@ -429,7 +429,8 @@ def test_a_source_the_mapper_doubts_or_glass_seen_askew_predicts_no_miss() -> No
     """A beam crosses the line y = 1 at 60° and echoes 1.5 m past it; the reflected ray meets a mapped
     surface 0.6 m from the line, whose ghost would have come first: a miss, unless the mapper doubts
     that surface (its echoes as weak as a mirror image's), or it is glass (a found pane's own echoes)
-    that echoed only to directions far from the reflected ray's: glass passes such a ray on."""
+    that echoed only to directions far from the reflected ray's: glass passes such a ray on. A doubted
+    surface's image, R² weaker than a ghost, is no match either where the echo does lie on it."""
     beam = OneBeam()
     c = beam.source
 
@@ -440,6 +441,8 @@ def test_a_source_the_mapper_doubts_or_glass_seen_askew_predicts_no_miss() -> No
     doubted = np.zeros(beam.size, np.bool_)
     doubted[c] = True
     assert misses(doubted=doubted) == 0.0
+    assert beam.verdicts(0.6)[mirror.V_MATCH].sum() == 1.0
+    assert beam.verdicts(0.6, doubted=doubted).sum() == 0.0
     dirs = np.zeros(beam.size, np.uint64)
     dirs[c] = direction_bit(0.0, 1.0)  # seen square on from below: the reflected ray runs at 30° to that
     assert misses(glass=doubted, dirs=dirs) == 0.0

@@ -436,20 +436,22 @@ def verify_line(  # noqa: PLR0917 (a numba kernel)
     first) is left out too: one echo is one mirror image, and a confirmed line still growing its panes
     explains it better than a line through the glass's corner whose mirror maps the same ghosts onto
     other walls. With `claims`, this line's matches claim their beams. A source the mapper doubts
-    (`doubted`: its echoes as weak as a mirror image's) predicts no miss: a row of ghosts, or a pane
-    seen through its faint echo, casts no ghost of its own, and the misses predicted from them eroded
-    a found pane the robot saw from across the room. The echoes on the line near its normal add their
-    signed distance from it along n (o) and their place along u (a) to `own_echo`: [Σo, Σo², count,
-    Σa, Σa², Σao], where the glass itself lies, and whether along this line. A `glass` source (a found
-    pane's own echoes) met along a direction it never echoed to (`hit_dirs`) gives no verdict: from
-    there the glass passes the ray on and shows no image, and the misses predicted from another
-    screen's own echoes eroded a pane seen between two parallel screens (docs/glass.md). A beam that
-    goes on through another found glass where its reflection would go through that glass too
-    (`glass_lines`, `glass_state`: the glass's line, where no view judged it open) gives no verdict:
-    its echo is a surface seen through that glass as well as an image in this line. Rooms behind a
-    glass wall repeat (offices of one width): their walls mirror one another across lines through the
-    corridor, and those views confirmed panes across it that the robot could not pass. Returns this
-    scan's matches."""
+    (`doubted`: its echoes as weak as a mirror image's) gives no verdict: a row of ghosts, or a pane
+    seen through its faint echo, casts no ghost of its own (its image would be R² weaker still, under
+    the receiver's threshold); the misses predicted from them eroded a found pane the robot saw from
+    across the room, and while the matches counted, a pane was found across the destination inside
+    a glass box (meeting_room), where the robot sees images of images. The echoes on the line near
+    its normal add their signed distance from it along n (o) and their place along u (a) to
+    `own_echo`: [Σo, Σo², count, Σa, Σa², Σao], where the glass itself lies, and whether along this
+    line. A `glass` source (a found pane's own echoes) met along a direction it never echoed to
+    (`hit_dirs`) gives no verdict: from there the glass passes the ray on and shows no image, and the
+    misses predicted from another screen's own echoes eroded a pane seen between two parallel screens
+    (docs/glass.md). A beam that goes on through another found glass where its reflection would go
+    through that glass too (`glass_lines`, `glass_state`: the glass's line, where no view judged it
+    open) gives no verdict: its echo is a surface seen through that glass as well as an image in this
+    line. Rooms behind a glass wall repeat (offices of one width): their walls mirror one another across
+    lines through the corridor, and those views confirmed panes across it that the robot could not pass.
+    Returns this scan's matches."""
     n_bins = counts.shape[1]
     matches = 0
     ux = -ny
@@ -507,6 +509,8 @@ def verify_line(  # noqa: PLR0917 (a numba kernel)
         )
         if m < 0.0:
             continue  # nothing to mirror: a surface seen through the glass, or open space
+        if doubted[c]:
+            continue  # a source as weak as a ghost: its own image would be R² weaker still
         if glass[c] and not seen_along(hit_dirs[c], mx, my, GLASS_SOURCE_SPREAD):
             continue  # glass, met where it shows no image
         px, py = surface_point(c, hits, pos_x, pos_y)
@@ -516,8 +520,7 @@ def verify_line(  # noqa: PLR0917 (a numba kernel)
         if behind_same_glass(hx, hy, dx, dy, reach - tol, mx, my, m, glass_lines, glass_state, owner, res):
             continue  # the echo and the image both behind that glass: seen through it
         if not echo:
-            if not doubted[c]:
-                counts[V_MISS, b] += 1.0
+            counts[V_MISS, b] += 1.0
         elif abs(t + m - r) <= tol:
             if is_weaker(rssi[i], c, rsum, rcount, rssi_margin, use_rssi) == 0:
                 counts[V_STRONG, b] += 1.0
@@ -526,7 +529,7 @@ def verify_line(  # noqa: PLR0917 (a numba kernel)
                 matches += 1
                 if claims:
                     claimed[i] = owner
-        elif t + m < r - tol and not doubted[c]:
+        elif t + m < r - tol:
             counts[V_MISS, b] += 1.0
     return matches
 
