@@ -501,9 +501,10 @@ def test_down_a_corridor_along_glass_offices_no_pane_is_found_across_the_robots_
 def test_a_rooms_corner_mirrors_its_walls_into_each_other_but_is_no_pane() -> None:
     # The built-in glass room, method 2 (towards the glass at 45°, then along it): across a corner's
     # bisector one wall is the exact mirror image of the other, so every beam there matches, and
-    # under full speckle a third of the near wall's echoes come 0.7 decades under their "sources"
-    # on the far one. Panes were found on those bisectors, across the lanes round the glass room.
-    # A mirror's images are weaker than that nearly always: no pane off the glass.
+    # under full speckle two in three of the far wall's echoes (seen at grazing incidence) come 0.7
+    # decades under their "sources" on the near one. Panes were found on those bisectors, across the
+    # lanes round the glass room. A mirror's images are weaker than that nearly always: no pane off
+    # the glass.
     from glassbot.evaluation.evaluate import EvalSettings, eval_grid, simulate_world
     from glassbot.evaluation.simulate import build_map
 
