@@ -124,6 +124,13 @@ class PaneLine:
         """The bin that holds the along-coordinate `a` (it may lie off the line's bins)."""
         return math.floor((a - self.a_min) / res)
 
+    def been_there(self, b0: int, b1: int) -> None:
+        """The laser or the robot's body went through bins b0 .. b1 (clipped to the line's): misses
+        that no fading evidence of a pane outweighs."""
+        lo, hi = max(0, b0), min(self.counts.shape[1], b1 + 1)
+        if lo < hi:
+            self.counts[mirror.V_MISS, lo:hi] += BEEN_THERE_MISSES
+
     @property
     def judged(self) -> bool:
         """Whether its bins have states yet (`GlassAwareMapper._segments` sizes them)."""
@@ -627,7 +634,7 @@ class GlassAwareMapper:
             f = d0 / (d0 - d1)
             a = (last[0] + f * (sx - last[0])) * -ny + (last[1] + f * (sy - last[1])) * nx
             b = line.bin_at(a, self.spec.resolution)
-            line.counts[mirror.V_MISS, max(0, b - 2) : b + 3] += BEEN_THERE_MISSES
+            line.been_there(b - 2, b + 2)
 
     def clear_body(self, x: float, y: float, radius: float) -> None:
         """The robot's body covers the disc of `radius` around (x, y): no pane is there, and the bins
@@ -641,8 +648,7 @@ class GlassAwareMapper:
                 continue
             half = math.sqrt(radius * radius - d * d)
             a = x * -ny + y * nx
-            b0, b1 = line.bin_at(a - half, res), line.bin_at(a + half, res)
-            line.counts[mirror.V_MISS, max(0, b0) : max(0, b1 + 1)] += BEEN_THERE_MISSES
+            line.been_there(line.bin_at(a - half, res), line.bin_at(a + half, res))
 
     def _rebuild_panes(self) -> None:
         self._continued = None
