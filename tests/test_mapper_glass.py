@@ -88,13 +88,6 @@ def distance_to_line(p: tuple[float, float], a: tuple[float, float], b: tuple[fl
     return abs((bx - ax) * (ay - p[1]) - (ax - p[0]) * (by - ay)) / math.hypot(bx - ax, by - ay)
 
 
-def distance_to_segment(p: tuple[float, float], a: tuple[float, float], b: tuple[float, float]) -> float:
-    (ax, ay), (bx, by) = a, b
-    vx, vy = bx - ax, by - ay
-    t = min(1.0, max(0.0, ((p[0] - ax) * vx + (p[1] - ay) * vy) / (vx * vx + vy * vy)))
-    return math.hypot(ax + t * vx - p[0], ay + t * vy - p[1])
-
-
 def found(m: GlassAwareMapper, a: tuple[float, float], b: tuple[float, float], tol: float = 0.08) -> float:
     """How much of the true pane a-b (m) the found panes cover, counting those within `tol` of it."""
     length = math.hypot(b[0] - a[0], b[1] - a[1])
@@ -507,6 +500,7 @@ def test_a_rooms_corner_mirrors_its_walls_into_each_other_but_is_no_pane() -> No
     # the glass.
     from glassbot.evaluation.evaluate import EvalSettings, eval_grid, simulate_world
     from glassbot.evaluation.simulate import build_map
+    from glassbot.planner.costs import _segment_distance
 
     w = World.load("glass_room")
     glass = [(a, b) for a, b, is_glass in zip(
@@ -514,7 +508,7 @@ def test_a_rooms_corner_mirrors_its_walls_into_each_other_but_is_no_pane() -> No
         w.segments.glass, strict=True) if is_glass]  # fmt: skip
 
     def on_glass(p: tuple[float, float]) -> bool:
-        return any(distance_to_segment(p, a, b) < 0.2 for a, b in glass)
+        return any(_segment_distance(*p, *a, *b) < 0.2 for a, b in glass)
 
     for seed in (0, 1):
         settings = EvalSettings(seed=seed, method=2)
