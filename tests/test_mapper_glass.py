@@ -539,3 +539,39 @@ def test_a_line_placed_off_its_pane_moves_onto_the_panes_own_echoes() -> None:
     assert line.recentred
     assert abs(line.rho - 3.0) < 0.03
     assert m.stats["lines_recentred"] >= 1
+
+
+def test_sparse_reflection_noise_stays_out_where_the_paper_lowers_it_but_walls_seen_through_glass_stay() -> (
+    None
+):
+    # A strongest-echo receiver and dusty panes (the paper's sparse regime): a beam through the pane
+    # reports the ghost only when its fading wins, so the ghost row behind env1's panes is hit in a
+    # dozen scans and passed through in some two hundred. The paper's counters lower it; echoes
+    # that repeat must not outvote them there. A wall seen through the glass room is lowered by the
+    # paper too, but it stops every beam that reaches it: it stays.
+    from glassbot.evaluation.evaluate import EvalSettings, eval_grid, simulate_world
+    from glassbot.evaluation.simulate import build_map
+    from glassbot.mapper import RawMapper, metrics
+    from glassbot.sim.laser import LaserParams
+
+    sparse = LaserParams(echo="strongest", glass_backscatter=0.0005)
+
+    def maps(name: str) -> tuple[World, GridSpec, GlassAwareMapper, RawMapper]:
+        w = World.load(name)
+        settings = EvalSettings(seed=0, method=1, laser=sparse)
+        spec = eval_grid(w, settings.config.mapper.resolution_m)
+        runs = simulate_world(w, settings)
+        cfg = settings.config
+        aware = build_map(runs.glass, GlassAwareMapper, spec, cfg.mapper, cfg.daemon)
+        return w, spec, aware, build_map(runs.glass, RawMapper, spec, cfg.mapper, cfg.daemon)
+
+    w, spec, aware, raw = maps("env1")
+    truth = w.rasterize(spec).occupied
+    obstacles = aware.classify() == CellClass.OBSTACLE
+    assert metrics.phantoms(obstacles, truth) * 2 <= metrics.phantoms(raw.hits > 0, truth)
+
+    w, spec, aware, _ = maps("glass_room")
+    obstacles = aware.classify() == CellClass.OBSTACLE
+    east = [spec.world_to_cell(9.95, y) for y in np.arange(0.2, 4.0, 0.15)]  # the outer east wall
+    assert sum(bool(obstacles[r, c]) for r, c in east) >= 0.9 * len(east)
+    assert all(aware.paper.sdc[r, c] <= 0 for r, c in east[:5])  # what the paper's counters say there

@@ -213,6 +213,56 @@ def mark_seen(  # noqa: PLR0917 (a numba kernel)
                 seen[line[j]] = True
 
 
+@njit
+def mark_passed(  # noqa: PLR0917 (a numba kernel)
+    sx: float,
+    sy: float,
+    dirx: npt.NDArray[np.float64],
+    diry: npt.NDArray[np.float64],
+    ranges: npt.NDArray[np.float64],
+    origin_x: float,
+    origin_y: float,
+    res: float,
+    width: int,
+    height: int,
+    skip: int,
+    scan: int,
+    last_scan: npt.NDArray[np.int32],
+    passed: npt.NDArray[np.int32],
+) -> None:
+    """Count in `passed` the scans (numbered `scan`) whose beams went through a cell: the cells of
+    the 8-connected line from the sensor's cell to each echo's (`ranges` 0: none), less the echo's
+    cell and the `skip` before it (an echo near a cell's edge falls in the next one)."""
+    r0 = math.floor((sy - origin_y) / res)
+    c0 = math.floor((sx - origin_x) / res)
+    for i in range(ranges.shape[0]):
+        d = ranges[i]
+        if d <= 0.0:
+            continue
+        r1 = math.floor((sy + d * diry[i] - origin_y) / res)
+        c1 = math.floor((sx + d * dirx[i] - origin_x) / res)
+        # `bresenham`'s walk, without storing the line.
+        dc = abs(c1 - c0)
+        dr = -abs(r1 - r0)
+        sc = 1 if c1 > c0 else -1
+        sr = 1 if r1 > r0 else -1
+        err = dc + dr
+        r, c = r0, c0
+        for _ in range(max(dc, -dr) - skip):
+            if 0 <= r < height and 0 <= c < width:
+                e = r * width + c
+                if last_scan[e] != scan:
+                    last_scan[e] = scan
+                    passed[e] += 1
+            e2 = 2 * err
+            if e2 >= dr:
+                err += dr
+                c += sc
+            if e2 <= dc:
+                err += dc
+                r += sr
+
+
 def line_buffer(spec: GridSpec) -> IntArray:
     """Room for the longest line on this grid (corner to corner, supercover)."""
     return np.empty(spec.width + spec.height + 1, dtype=np.int64)

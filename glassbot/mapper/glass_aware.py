@@ -30,7 +30,7 @@ import numpy.typing as npt
 from glassbot import log
 from glassbot.config import GlassConfig, MapperConfig
 from glassbot.mapper import mirror
-from glassbot.mapper.geometry import line_buffer, supercover
+from glassbot.mapper.geometry import line_buffer, mark_passed, supercover
 from glassbot.mapper.grid import CellClass, GridSpec
 from glassbot.mapper.transparent import TransparentMapper
 from glassbot.types import LaserScan, Pose2D
@@ -51,6 +51,8 @@ REFERENCE_PERCENTILE = 90.0
 SUSPECT_MIN_ECHOES = 2
 # A scan with this many matches on a line counts as a viewpoint that supports it.
 MATCHES_PER_VIEW = 3
+# A beam passes the cells before its own less this many (`geometry.mark_passed`).
+PASS_SKIP = 1
 # The recent exact votes (orientation, offset) a proposed line is placed by.
 VOTE_RING = 40000
 # A line whose own near-normal echoes (`mirror.OWN_ECHO_COS`; this many, fading as the verdicts do)
@@ -189,6 +191,8 @@ class GlassAwareMapper:
         self._pos_y = np.zeros(size, dtype=np.float32)
         self._nearest = np.full(size, np.inf, dtype=np.float32)  # the nearest range a cell was hit from
         self._scans = np.zeros(size, dtype=np.int32)  # scans that hit a cell directly
+        self._passed = np.zeros(size, dtype=np.int32)  # scans whose beams went through a cell
+        self._pass_scan = np.full(size, -1, dtype=np.int32)
         self._last_scan = np.full(size, -1, dtype=np.int32)
         self._scan_index = 0
         self.lines: list[PaneLine] = []
@@ -266,6 +270,7 @@ class GlassAwareMapper:
             "hit_rssi_count": self._rcount.reshape(shape),
             "hit_nearest": self._nearest.reshape(shape),
             "hit_scans": self._scans.reshape(shape),
+            "passed_scans": self._passed.reshape(shape),
         }
 
     def layers(self) -> dict[str, npt.NDArray[Any]]:
@@ -332,6 +337,11 @@ class GlassAwareMapper:
             self._hits, self._ghosts, self._view_x, self._view_y, self._rsum, self._rcount, self._behind,
             self._pos_x, self._pos_y, self._nearest, self._scan_index, self._last_scan, self._scans,
             self._hit_mask, self._hit_dirs,
+        )  # fmt: skip
+        # The scans whose beams went through each cell (a ghost's beam turned at its pane).
+        mark_passed(
+            sx, sy, dirx, diry, np.where(ghost, 0.0, ranges), *common, PASS_SKIP,
+            self._scan_index, self._pass_scan, self._passed,
         )  # fmt: skip
         if not g.mirror:
             return
@@ -706,10 +716,16 @@ class GlassAwareMapper:
         mostly_direct = hits * g.ghost_share_max >= ghosts
         # Direct hits make an obstacle where the paper's counters agree there is something (SDC > 0):
         # Algorithm 2 lowers the SDC of reflection noise behind the glass it found. Echoes that repeat
-        # scan after scan outvote it: the cells of a pane that echoes are lowered by the beams that
-        # cross its neighbouring cells.
+        # scan after scan outvote it where the cell stops the beams (a wall seen through glass, which
+        # the paper lowers as it lowers noise) or was seen from near (the cells of a pane that echoes
+        # faintly, lowered by the beams that cross its neighbouring cells; `_suspected`'s reading of
+        # range). A cell that the beams of more scans went through than ended in, seen only from
+        # afar, is reflection noise that won the receiver now and then (strongest echo): the paper's
+        # verdict stands.
         scans = self._scans
-        agreed = (scans >= g.hit_obstacle_min) & ((sdc > 0) | (scans >= g.hits_outvote_sdc)) & mostly_direct
+        stops = (self._passed <= scans) | (self._nearest <= g.suspect_min_range_m)
+        outvote = (scans >= g.hits_outvote_sdc) & stops
+        agreed = (scans >= g.hit_obstacle_min) & ((sdc > 0) | outvote) & mostly_direct
         obstacle = agreed | ((sdc >= cfg.sdc_obstacle_min) & trusted)
         # Cue 3 before any pane is found: echoes far weaker than the map's surfaces at their range are
         # suspected ghosts (R² of clean glass is one to two decades), candidates, not obstacles.
