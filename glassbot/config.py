@@ -205,8 +205,8 @@ class GlassConfig(_Section, frozen=True):
     frame_reach_m: NonNegative = 0.3
     # Direct echoes that make a cell a surface (for mirrors); scans with a direct echo in a cell that
     # make it an obstacle (with SDC > 0, or with hits_outvote_sdc such scans whatever the paper's
-    # counters say, where the cell stops more scans' beams than pass through it or was seen from
-    # within suspect_min_range_m).
+    # counters say, but where more scans' beams went through the cell than ended in it and its
+    # echoes are as faint as mirror images', from afar: GlassAwareMapper.classify).
     surface_min_hits: Annotated[int, msgspec.Meta(ge=1)] = 2
     hit_obstacle_min: Annotated[int, msgspec.Meta(ge=1)] = 2
     hits_outvote_sdc: Annotated[int, msgspec.Meta(ge=1)] = 6

@@ -575,3 +575,15 @@ def test_sparse_reflection_noise_stays_out_where_the_paper_lowers_it_but_walls_s
     east = [spec.world_to_cell(9.95, y) for y in np.arange(0.2, 4.0, 0.15)]  # the outer east wall
     assert sum(bool(obstacles[r, c]) for r, c in east) >= 0.9 * len(east)
     assert all(aware.paper.sdc[r, c] <= 0 for r, c in east[:5])  # what the paper's counters say there
+
+
+@pytest.mark.parametrize("seed", [2, 3])
+def test_a_pane_seen_square_on_from_afar_stays_though_its_oblique_beams_pass_it(seed: int) -> None:
+    # In the glass corridor (laser seeds 2 and 3) the robot passes the north glass 1.55 m off. The
+    # pane's own near-normal echoes make its cells; the beams that meet it obliquely go through them,
+    # more scans than echo there, and the paper's counters lower them. Those are the passes of
+    # reflection noise too, but the pane's echo is bright: the map the daemon plans on keeps it.
+    from glassbot.evaluation.evaluate import EvalSettings, evaluate_world
+
+    r = evaluate_world(World.load("glass_corridor"), EvalSettings(seed=seed, method=1), alignment=False)
+    assert r.planner_map.pane_recall >= 0.9

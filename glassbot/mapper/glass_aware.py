@@ -716,15 +716,16 @@ class GlassAwareMapper:
         mostly_direct = hits * g.ghost_share_max >= ghosts
         # Direct hits make an obstacle where the paper's counters agree there is something (SDC > 0):
         # Algorithm 2 lowers the SDC of reflection noise behind the glass it found. Echoes that repeat
-        # scan after scan outvote it where the cell stops the beams (a wall seen through glass, which
-        # the paper lowers as it lowers noise) or was seen from near (the cells of a pane that echoes
-        # faintly, lowered by the beams that cross its neighbouring cells; `_suspected`'s reading of
-        # range). A cell that the beams of more scans went through than ended in, seen only from
-        # afar, is reflection noise that won the receiver now and then (strongest echo): the paper's
-        # verdict stands.
+        # scan after scan outvote it: a wall seen through glass, which the paper lowers as it lowers
+        # noise; the cells of a pane that echoes, lowered by the beams that cross its neighbouring
+        # cells. Not where the beams of more scans went through the cell than ended in it and its
+        # echoes are as faint as a mirror image's, from afar (`_faint`): reflection noise that won a
+        # strongest-echo receiver now and then, and the paper's verdict stands. A wall stops the
+        # beams; a pane near normal incidence is passed as often, but its own echo is bright; a dusty
+        # pane's faint one is seen from where the robot passes it.
         scans = self._scans
-        stops = (self._passed <= scans) | (self._nearest <= g.suspect_min_range_m)
-        outvote = (scans >= g.hits_outvote_sdc) & stops
+        noise = (self._passed > scans) & self._faint(g.rssi_margin_decades)
+        outvote = (scans >= g.hits_outvote_sdc) & ~noise
         agreed = (scans >= g.hit_obstacle_min) & ((sdc > 0) | outvote) & mostly_direct
         obstacle = agreed | ((sdc >= cfg.sdc_obstacle_min) & trusted)
         # Cue 3 before any pane is found: echoes far weaker than the map's surfaces at their range are
@@ -909,17 +910,22 @@ class GlassAwareMapper:
         return self._glass
 
     def _suspected(self) -> npt.NDArray[np.bool_]:
-        """Cells whose echoes' RSSI (normalised to 1 m) lies `suspect_rssi_decades` below the map's
-        bright surfaces: a high percentile over cells with many direct echoes, refreshed now and then."""
+        """Suspected ghosts: `_faint` by `suspect_rssi_decades`."""
+        return self._faint(self.glass.suspect_rssi_decades)
+
+    def _faint(self, decades: float) -> npt.NDArray[np.bool_]:
+        """Flat: cells whose echoes' RSSI (normalised to 1 m) lies `decades` below the map's bright
+        surfaces (a high percentile over cells with many direct echoes, refreshed now and then), and
+        that were never seen from nearer than `suspect_min_range_m`. None without RSSI."""
         g = self.glass
-        if not g.rssi or g.suspect_rssi_decades <= 0.0:
+        if not g.rssi or decades <= 0.0:
             return np.zeros_like(self._pane_cells)
         measured = self._rcount >= SUSPECT_MIN_ECHOES
         mean = self._mean_rssi()
         reference = self._reference_rssi(mean)
         if reference is None:
             return np.zeros_like(self._pane_cells)
-        weak = mean < reference - g.suspect_rssi_decades * g.rssi_counts_per_decade
+        weak = mean < reference - decades * g.rssi_counts_per_decade
         # A weak echo seen from nearby is a surface: a dusty pane's own faint echo is seen from where
         # the robot passes it, a ghost always from at least the way to the glass and back.
         return measured & weak & (self._nearest > g.suspect_min_range_m)
