@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from glassbot.config import MapperConfig, Mount
 from glassbot.mapper import GridSpec, RawMapper, grid_around, sensor_pose
-from glassbot.mapper.geometry import bresenham, supercover
+from glassbot.mapper.geometry import bresenham, mark_passed, supercover
 from glassbot.types import Pose2D
 from tests.mapper_scans import beam, no_echo, scan
 
@@ -104,3 +104,21 @@ def test_a_cell_centre_lies_in_its_cell_and_half_a_cell_from_its_corner() -> Non
     assert np.array_equal(back_rows, rows) and np.array_equal(back_cols, cols)
     assert spec.cell_to_world(0, 0) == (xs[0, 0], ys[0, 0])
     assert math.isclose(xs[0, 0], -1.2 + 0.075) and math.isclose(ys[4, 6], 0.3 + 4.5 * 0.15)
+
+
+def test_a_scan_passes_the_cells_before_each_echo_once_and_past_the_grids_edge_too() -> None:
+    spec = GridSpec(0.1, W, H, 0.0, 0.0)
+    last_scan = np.full(W * H, -1, dtype=np.int32)
+    passed = np.zeros(W * H, dtype=np.int32)
+
+    def one_scan(scan: int, angles: list[float], r: float) -> None:
+        a = np.array(angles)
+        mark_passed(0.05, 2.05, np.cos(a), np.sin(a), np.full(a.shape, r), spec.origin_x, spec.origin_y,
+                    spec.resolution, W, H, 1, scan, last_scan, passed)  # fmt: skip
+
+    one_scan(0, [0.0, 0.0, 0.001], 2.0)  # three beams east along row 20 to the cell (20, 20)
+    row = passed.reshape(H, W)[20]
+    assert list(row[:21]) == [1] * 19 + [0, 0]  # once a scan; not the echo's cell nor the one before
+    one_scan(1, [0.0], 9.0)  # an echo 5 m beyond the grid's east edge: every cell of the row inside
+    assert list(row[:21]) == [2] * 19 + [1, 1] and row[39] == 1
+    assert passed.sum() == 19 + 40  # nothing off the line

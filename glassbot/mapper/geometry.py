@@ -241,7 +241,8 @@ def mark_passed(  # noqa: PLR0917 (a numba kernel)
             continue
         r1 = math.floor((sy + d * diry[i] - origin_y) / res)
         c1 = math.floor((sx + d * dirx[i] - origin_x) / res)
-        # `bresenham`'s walk, without storing the line.
+        # `bresenham`'s walk, without storing the line: an echo beyond the grid's edge (a door, a
+        # window) still passes the cells inside it, and a line buffer has no room for the rest.
         dc = abs(c1 - c0)
         dr = -abs(r1 - r0)
         sc = 1 if c1 > c0 else -1
