@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from glassbot.config import MapperConfig, Mount
 from glassbot.mapper import GridSpec, RawMapper, grid_around, sensor_pose
-from glassbot.mapper.geometry import bresenham, mark_passed, supercover
+from glassbot.mapper.geometry import bresenham, line_buffer, mark_passed, supercover
 from glassbot.types import Pose2D
 from tests.mapper_scans import beam, no_echo, scan
 
@@ -110,11 +110,12 @@ def test_a_scan_passes_the_cells_before_each_echo_once_and_past_the_grids_edge_t
     spec = GridSpec(0.1, W, H, 0.0, 0.0)
     last_scan = np.full(W * H, -1, dtype=np.int32)
     passed = np.zeros(W * H, dtype=np.int32)
+    beam = line_buffer(spec, 10.0)
 
     def one_scan(scan: int, angles: list[float], r: float) -> None:
         a = np.array(angles)
         mark_passed(0.05, 2.05, np.cos(a), np.sin(a), np.full(a.shape, r), spec.origin_x, spec.origin_y,
-                    spec.resolution, W, H, 1, scan, last_scan, passed)  # fmt: skip
+                    spec.resolution, W, H, 1, scan, beam, last_scan, passed)  # fmt: skip
 
     one_scan(0, [0.0, 0.0, 0.001], 2.0)  # three beams east along row 20 to the cell (20, 20)
     row = passed.reshape(H, W)[20]

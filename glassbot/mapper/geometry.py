@@ -227,12 +227,15 @@ def mark_passed(  # noqa: PLR0917 (a numba kernel)
     height: int,
     skip: int,
     scan: int,
+    line: IntArray,
     last_scan: npt.NDArray[np.int32],
     passed: npt.NDArray[np.int32],
 ) -> None:
     """Count in `passed` the scans (numbered `scan`) whose beams went through a cell: the cells of
-    the 8-connected line from the sensor's cell to each echo's (`ranges` 0: none), less the echo's
-    cell and the `skip` before it (an echo near a cell's edge falls in the next one)."""
+    the `bresenham` line from the sensor's cell to each echo's (`ranges` 0: none), less the echo's
+    cell and the `skip` before it (an echo near a cell's edge falls in the next one). An echo beyond
+    the grid's edge (a door, a window) still passes the cells inside it: `line` has room for the
+    longest beam (`line_buffer`'s `reach_m`); a longer one is left out."""
     r0 = math.floor((sy - origin_y) / res)
     c0 = math.floor((sx - origin_x) / res)
     for i in range(ranges.shape[0]):
@@ -241,32 +244,22 @@ def mark_passed(  # noqa: PLR0917 (a numba kernel)
             continue
         r1 = math.floor((sy + d * diry[i] - origin_y) / res)
         c1 = math.floor((sx + d * dirx[i] - origin_x) / res)
-        # `bresenham`'s walk, without storing the line: an echo beyond the grid's edge (a door, a
-        # window) still passes the cells inside it, and a line buffer has no room for the rest.
-        dc = abs(c1 - c0)
-        dr = -abs(r1 - r0)
-        sc = 1 if c1 > c0 else -1
-        sr = 1 if r1 > r0 else -1
-        err = dc + dr
-        r, c = r0, c0
-        for _ in range(max(dc, -dr) - skip):
-            if 0 <= r < height and 0 <= c < width:
-                e = r * width + c
-                if last_scan[e] != scan:
-                    last_scan[e] = scan
-                    passed[e] += 1
-            e2 = 2 * err
-            if e2 >= dr:
-                err += dr
-                c += sc
-            if e2 <= dc:
-                err += dc
-                r += sr
+        if max(abs(r1 - r0), abs(c1 - c0)) >= line.shape[0]:
+            continue
+        k = bresenham(r0, c0, r1, c1, width, height, line)
+        for j in range(k - 1 - skip):
+            e = line[j]
+            if e >= 0 and last_scan[e] != scan:
+                last_scan[e] = scan
+                passed[e] += 1
 
 
-def line_buffer(spec: GridSpec) -> IntArray:
-    """Room for the longest line on this grid (corner to corner, supercover)."""
-    return np.empty(spec.width + spec.height + 1, dtype=np.int64)
+def line_buffer(spec: GridSpec, reach_m: float = 0.0) -> IntArray:
+    """Room for the longest line on this grid (corner to corner, supercover), or from a cell of it
+    `reach_m` long (out past its edge, Bresenham)."""
+    return np.empty(
+        max(spec.width + spec.height + 1, math.ceil(reach_m / spec.resolution) + 2), dtype=np.int64
+    )
 
 
 def scan_cells(

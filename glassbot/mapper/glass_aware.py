@@ -171,6 +171,7 @@ class GlassAwareMapper:
         self._pane_index = np.zeros(0, dtype=np.intp)  # the pane cells, flat, as last drawn
         self._behind = np.zeros(size, dtype=np.bool_)  # real surfaces seen through a known pane
         self._line = line_buffer(spec)
+        self._beam_line = line_buffer(spec, config.d_max_m)  # a beam's, past the grid's edge too
         g = self.glass
         self._phi = np.arange(g.orientations, dtype=np.float64) * (math.pi / g.orientations)
         self._cos_phi = np.cos(self._phi)
@@ -341,7 +342,7 @@ class GlassAwareMapper:
         # The scans whose beams went through each cell (a ghost's beam turned at its pane).
         mark_passed(
             sx, sy, dirx, diry, np.where(ghost, 0.0, ranges), *common, PASS_SKIP,
-            self._scan_index, self._pass_scan, self._passed,
+            self._scan_index, self._beam_line, self._pass_scan, self._passed,
         )  # fmt: skip
         if not g.mirror:
             return
