@@ -340,8 +340,9 @@ class GlassAwareMapper:
             self._hit_mask, self._hit_dirs,
         )  # fmt: skip
         # The scans whose beams went through each cell (a ghost's beam turned at its pane).
+        unexplained = np.where(ghost, 0.0, ranges)
         mark_passed(
-            sx, sy, dirx, diry, np.where(ghost, 0.0, ranges), *common, PASS_SKIP,
+            sx, sy, dirx, diry, unexplained, *common, PASS_SKIP,
             self._scan_index, self._beam_line, self._pass_scan, self._passed,
         )  # fmt: skip
         if not g.mirror:
@@ -366,7 +367,6 @@ class GlassAwareMapper:
             if matched >= MATCHES_PER_VIEW:
                 line.seen_from(sx, sy)
         if self._moved_scans % g.vote_every_scans == 0:
-            unexplained = np.where(ghost, 0.0, ranges)
             offset = (self._moved_scans // g.vote_every_scans) % g.vote_stride
             votes, self._ring_at = mirror.vote_mirrors(
                 sx, sy, dirx, diry, unexplained, rssi, g.vote_stride, offset, surface,
@@ -725,13 +725,14 @@ class GlassAwareMapper:
         # beams; a pane near normal incidence is passed as often, but its own echo is bright; a dusty
         # pane's faint one is seen from where the robot passes it.
         scans = self._scans
-        noise = (self._passed > scans) & self._faint(g.rssi_margin_decades)
+        mirror_faint, suspected = self._faint(g.rssi_margin_decades, g.suspect_rssi_decades)
+        noise = (self._passed > scans) & mirror_faint
         outvote = (scans >= g.hits_outvote_sdc) & ~noise
         agreed = (scans >= g.hit_obstacle_min) & ((sdc > 0) | outvote) & mostly_direct
         obstacle = agreed | ((sdc >= cfg.sdc_obstacle_min) & trusted)
         # Cue 3 before any pane is found: echoes far weaker than the map's surfaces at their range are
         # suspected ghosts (R² of clean glass is one to two decades), candidates, not obstacles.
-        obstacle &= ~self._suspected()
+        obstacle &= ~suspected
         obstacle |= self._pane_cells
         candidate = ((hits >= 1) & mostly_direct) | ((sdc >= cfg.sdc_candidate_min) & trusted)
         flat[:] = np.where(self.paper._seen, CellClass.FREE, CellClass.UNKNOWN)
@@ -912,21 +913,25 @@ class GlassAwareMapper:
 
     def _suspected(self) -> npt.NDArray[np.bool_]:
         """Suspected ghosts: `_faint` by `suspect_rssi_decades`."""
-        return self._faint(self.glass.suspect_rssi_decades)
+        (suspected,) = self._faint(self.glass.suspect_rssi_decades)
+        return suspected
 
-    def _faint(self, decades: float) -> npt.NDArray[np.bool_]:
-        """Flat: cells whose echoes' RSSI (normalised to 1 m) lies `decades` below the map's bright
-        surfaces (a high percentile over cells with many direct echoes, refreshed now and then), and
-        that were never seen from nearer than `suspect_min_range_m`. None without RSSI."""
+    def _faint(self, *decades: float) -> tuple[npt.NDArray[np.bool_], ...]:
+        """Flat, one per figure of `decades`: cells whose echoes' RSSI (normalised to 1 m) lies that
+        many decades below the map's bright surfaces (a high percentile over cells with many direct
+        echoes, refreshed now and then), and that were never seen from nearer than
+        `suspect_min_range_m`. None without RSSI (or for a figure ≤ 0). One pass over the map's RSSI."""
         g = self.glass
-        if not g.rssi or decades <= 0.0:
-            return np.zeros_like(self._pane_cells)
-        measured = self._rcount >= SUSPECT_MIN_ECHOES
+        none = np.zeros_like(self._pane_cells)
+        if not g.rssi:
+            return tuple(none for _ in decades)
         mean = self._mean_rssi()
         reference = self._reference_rssi(mean)
         if reference is None:
-            return np.zeros_like(self._pane_cells)
-        weak = mean < reference - decades * g.rssi_counts_per_decade
+            return tuple(none for _ in decades)
         # A weak echo seen from nearby is a surface: a dusty pane's own faint echo is seen from where
         # the robot passes it, a ghost always from at least the way to the glass and back.
-        return measured & weak & (self._nearest > g.suspect_min_range_m)
+        judged = (self._rcount >= SUSPECT_MIN_ECHOES) & (self._nearest > g.suspect_min_range_m)
+        return tuple(
+            judged & (mean < reference - d * g.rssi_counts_per_decade) if d > 0.0 else none for d in decades
+        )
