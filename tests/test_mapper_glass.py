@@ -22,7 +22,7 @@ from glassbot.mapper.glass_aware import GlassAwareMapper
 from glassbot.mapper.grid import CellClass, GridSpec
 from glassbot.mapper.motion import MotionGate
 from glassbot.mapper.transparent import TransparentMapper
-from glassbot.sim.laser import LMS100_ANGLE_INCREMENT, LMS100_ANGLE_MIN, LaserModel
+from glassbot.sim.laser import LMS100_ANGLE_INCREMENT, LMS100_ANGLE_MIN, LaserModel, LaserParams
 from glassbot.sim.world import World
 from glassbot.types import LaserScan, Pose2D
 from tests.mapper_scans import BEAMS, Segment, cast, room, scan
@@ -491,6 +491,24 @@ def test_down_a_corridor_along_glass_offices_no_pane_is_found_across_the_robots_
         assert found(m, (0.0, 2.0), (11.0, 2.0)) >= 0.9  # the glass wall itself is found
 
 
+def eval_drive_maps(
+    name: str, *, seed: int, method: int, laser: LaserParams | None = None, raw: bool = False
+) -> tuple[World, GridSpec, GlassAwareMapper, Any]:
+    """A built-in world's eval drive mapped as the eval maps it: the glass-aware map, and the raw
+    one when asked (else None)."""
+    from glassbot.evaluation.evaluate import EvalSettings, eval_grid, simulate_world
+    from glassbot.evaluation.simulate import build_map
+    from glassbot.mapper import RawMapper
+
+    w = World.load(name)
+    settings = EvalSettings(seed=seed, method=method, laser=laser or LaserParams())
+    spec = eval_grid(w, settings.config.mapper.resolution_m)
+    runs = simulate_world(w, settings)
+    cfg = settings.config
+    aware = build_map(runs.glass, GlassAwareMapper, spec, cfg.mapper, cfg.daemon)
+    return w, spec, aware, build_map(runs.glass, RawMapper, spec, cfg.mapper, cfg.daemon) if raw else None
+
+
 def test_a_rooms_corner_mirrors_its_walls_into_each_other_but_is_no_pane() -> None:
     # The built-in glass room, method 2 (towards the glass at 45°, then along it): across a corner's
     # bisector one wall is the exact mirror image of the other, so every beam there matches, and
@@ -498,8 +516,6 @@ def test_a_rooms_corner_mirrors_its_walls_into_each_other_but_is_no_pane() -> No
     # decades under their "sources" on the near one. Panes were found on those bisectors, across the
     # lanes round the glass room. A mirror's images are weaker than that nearly always: no pane off
     # the glass.
-    from glassbot.evaluation.evaluate import EvalSettings, eval_grid, simulate_world
-    from glassbot.evaluation.simulate import build_map
     from glassbot.planner.costs import _segment_distance
 
     w = World.load("glass_room")
@@ -511,11 +527,7 @@ def test_a_rooms_corner_mirrors_its_walls_into_each_other_but_is_no_pane() -> No
         return any(_segment_distance(*p, *a, *b) < 0.2 for a, b in glass)
 
     for seed in (0, 1):
-        settings = EvalSettings(seed=seed, method=2)
-        spec = eval_grid(w, settings.config.mapper.resolution_m)
-        runs = simulate_world(w, settings)
-        m = build_map(runs.glass, GlassAwareMapper, spec, settings.config.mapper, settings.config.daemon)
-        panes = m.panes()
+        panes = eval_drive_maps("glass_room", seed=seed, method=2)[2].panes()
         off = [(p, q) for p, q in panes if not all(map(on_glass, (p, q, np.add(p, q) / 2.0)))]
         assert off == [], (seed, off)
         assert sum(math.dist(p, q) for p, q in panes) >= 1.8  # the west wall: 2.1 m of glass by its door
@@ -549,28 +561,15 @@ def test_sparse_reflection_noise_stays_out_where_the_paper_lowers_it_but_walls_s
     # dozen scans and passed through in some two hundred. The paper's counters lower it; echoes
     # that repeat must not outvote them there. A wall seen through the glass room is lowered by the
     # paper too, but it stops every beam that reaches it: it stays.
-    from glassbot.evaluation.evaluate import EvalSettings, eval_grid, simulate_world
-    from glassbot.evaluation.simulate import build_map
-    from glassbot.mapper import RawMapper, metrics
-    from glassbot.sim.laser import LaserParams
+    from glassbot.mapper import metrics
 
     sparse = LaserParams(echo="strongest", glass_backscatter=0.0005)
-
-    def maps(name: str) -> tuple[World, GridSpec, GlassAwareMapper, RawMapper]:
-        w = World.load(name)
-        settings = EvalSettings(seed=0, method=1, laser=sparse)
-        spec = eval_grid(w, settings.config.mapper.resolution_m)
-        runs = simulate_world(w, settings)
-        cfg = settings.config
-        aware = build_map(runs.glass, GlassAwareMapper, spec, cfg.mapper, cfg.daemon)
-        return w, spec, aware, build_map(runs.glass, RawMapper, spec, cfg.mapper, cfg.daemon)
-
-    w, spec, aware, raw = maps("env1")
+    w, spec, aware, raw = eval_drive_maps("env1", seed=0, method=1, laser=sparse, raw=True)
     truth = w.rasterize(spec).occupied
     obstacles = aware.classify() == CellClass.OBSTACLE
     assert metrics.phantoms(obstacles, truth) * 2 <= metrics.phantoms(raw.hits > 0, truth)
 
-    w, spec, aware, _ = maps("glass_room")
+    w, spec, aware, _ = eval_drive_maps("glass_room", seed=0, method=1, laser=sparse)
     obstacles = aware.classify() == CellClass.OBSTACLE
     east = [spec.world_to_cell(9.95, y) for y in np.arange(0.2, 4.0, 0.15)]  # the outer east wall
     assert sum(bool(obstacles[r, c]) for r, c in east) >= 0.9 * len(east)
