@@ -6,11 +6,12 @@ worlds in `bench/worlds/` were written after the mapper, to try it on buildings 
 (docs/glass.md, "Worlds it was not built on"). A benchmark, not a test: it measures and prints.
 
     .venv/bin/python bench/bench_missions.py [--worlds env1 bench/worlds/vestibule.yaml ...]
-        [--seeds 0 1 2 3 4] [--jobs 2] [--odometry 0.02 0.05 0.02] [--timeout 300]
+        [--seeds 0 1 2 3 4] [--jobs 2] [--odometry 0.02 0.05 0.02] [--timeout 300] [--out DIR --record]
 
 The simulator runs in real time, so each mission takes its own duration (30-150 s); `--jobs` missions
 run at once (each takes most of a core: more than the cores there are slows the loops and changes the
-outcomes). Default worlds: the built-in ones.
+outcomes). Default worlds: the built-in ones. With `--record` each mission's recording (MCAP, for
+`glassbot replay`) lies beside its map, so a failure can be looked into afterwards.
 """
 
 from __future__ import annotations
@@ -28,12 +29,16 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 
-def mission(world: str, seed: int, odometry: list[str], timeout: float, out: Path) -> dict[str, Any]:
+def mission(
+    world: str, seed: int, odometry: list[str], timeout: float, out: Path, *, record: bool
+) -> dict[str, Any]:
     name = Path(world).stem
     cmd = [sys.executable, "-m", "glassbot", "demo", "--world", world, "--seed", str(seed), "--json"]
     cmd += ["--out", str(out / f"{name}_{seed}"), "--timeout", str(timeout)]
     if odometry:
         cmd += ["--odometry", *odometry]
+    if record:
+        cmd += ["--record", str(out / f"{name}_{seed}" / "mission.mcap")]
     try:
         proc = subprocess.run(
             cmd, capture_output=True, text=True, cwd=ROOT, timeout=timeout + 120, check=False
@@ -59,13 +64,20 @@ def main() -> None:
     ap.add_argument("--odometry", nargs=3, default=[], metavar=("TRANS", "ROT", "DRIFT"))
     ap.add_argument("--timeout", type=float, default=300.0, help="mission timeout, seconds")
     ap.add_argument("--out", type=Path, default=None, help="where the maps go (default: a temporary folder)")
+    ap.add_argument("--record", action="store_true", help="record each mission beside its map (needs --out)")
     args = ap.parse_args()
+    if args.record and args.out is None:
+        ap.error("--record keeps the recordings in --out DIR: give one")
     worlds = args.worlds or builtin_names()
     jobs = [(w, s) for w in worlds for s in args.seeds]
     with tempfile.TemporaryDirectory() as tmp:
         out = args.out or Path(tmp)
         with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
-            results = list(pool.map(lambda j: mission(j[0], j[1], args.odometry, args.timeout, out), jobs))
+            results = list(
+                pool.map(
+                    lambda j: mission(j[0], j[1], args.odometry, args.timeout, out, record=args.record), jobs
+                )
+            )
     head = ("world", "seed", "result", "reason", "coll", "s", "replans", "pose m", "deg")
     print("{:16} {:>4}  {:10} {:18} {:>4} {:>5} {:>7} {:>7} {:>5}".format(*head))
     for r in results:
