@@ -438,6 +438,17 @@ class LocalizationConfig(_Section, frozen=True):
     min_map_cells: Annotated[int, msgspec.Meta(ge=1)] = 30
     max_jump_m: Positive = 0.2
     max_jump_deg: Positive = 5.0
+    # ... and no more than odometry can have erred since the last applied match: this much (the
+    # matcher's own scatter: a standing robot's encoders do not drift), plus `jump_per_m` of the way
+    # driven (m per m, and rad per m for the heading) and `jump_per_rad` of the turn (rad per rad:
+    # a turn's scans also lag or lead odometry by milliseconds, a degree in a fast turn).
+    jump_base_m: Positive = 0.03
+    jump_base_deg: Positive = 2.0
+    jump_per_m: NonNegative = 0.1
+    jump_per_rad: NonNegative = 0.5
+    # Matches beyond that which agree with each other (within the base) for this long mean the robot
+    # was moved unseen (pushed, a wheel slipping): a wide search, as after an outage.
+    disagree_s: Positive = 1.0
     # A direction whose information is under this share of the best one's is degenerate (a corridor's
     # length): the correction leaves the pose there to odometry.
     degenerate_ratio: Annotated[float, msgspec.Meta(gt=0, lt=1)] = 0.05

@@ -1,5 +1,6 @@
-"""The pose estimator on constructed scans: it follows the map, finds the robot again after it moved
-unseen, gives up rather than hold the robot for ever, and finds it in a saved map without a pose."""
+"""The pose estimator on constructed scans: it follows the map, never leaps further than odometry can
+err, finds the robot again after it moved unseen, gives up rather than hold the robot for ever, and
+finds it in a saved map without a pose."""
 
 from __future__ import annotations
 
@@ -17,7 +18,7 @@ from glassbot.mapper.geometry import sensor_pose
 from glassbot.mapper.mapset import load_map, save_map
 from glassbot.mapper.restore import restore_mapper
 from glassbot.types import Pose2D
-from tests.mapper_scans import Segment, cast, scan
+from tests.mapper_scans import BEAMS, Segment, cast, scan
 from tests.test_localization_matcher import ROOM
 
 CFG = LocalizationConfig()
@@ -25,9 +26,12 @@ MOUNT = Mount()
 SPEC = GridSpec.around(3.0, 2.0, 8.0, 6.0, 0.15)
 
 
-def seen_from(pose: Pose2D, segs: list[Segment] = ROOM, seed: int = 1):  # type: ignore[no-untyped-def]
+SCAN_S = 0.04  # 25 Hz, as the emulated LMS100 runs
+
+
+def seen_from(pose: Pose2D, segs: list[Segment] = ROOM, seed: int = 1, stamp: float = 0.0):  # type: ignore[no-untyped-def]
     """The scan the laser of a robot at `pose` returns."""
-    return scan(cast(sensor_pose(pose, MOUNT), segs, np.random.default_rng(seed)))
+    return scan(cast(sensor_pose(pose, MOUNT), segs, np.random.default_rng(seed)), stamp)
 
 
 def drive(config: LocalizationConfig = CFG) -> tuple[PoseEstimator, TransparentMapper, Pose2D]:
@@ -37,7 +41,7 @@ def drive(config: LocalizationConfig = CFG) -> tuple[PoseEstimator, TransparentM
     classes = mapper.classify()
     pose = Pose2D(0.8, 0.6, 0.3)
     for k in range(120):
-        robot = est.locate(seen_from(pose, seed=k), pose).pose
+        robot = est.locate(seen_from(pose, seed=k, stamp=k * SCAN_S), pose).pose
         sensor = sensor_pose(robot, MOUNT)
         mapper.update(seen_from(pose, seed=k), sensor, k > 0)
         mapper.classify(out=classes)
@@ -60,6 +64,43 @@ def test_with_exact_odometry_the_estimate_stays_on_it(
     assert math.hypot(c.x, c.y) < 0.02 and abs(math.degrees(c.theta)) < 0.5
     assert est.correction.compose(last).distance_to(last) < 0.02
     msgspec.json.encode(est.status())  # plain numbers: the control socket sends it as it is
+
+
+def test_a_standing_robot_does_not_leap_further_than_its_odometry_can_err(
+    mapped: tuple[PoseEstimator, TransparentMapper, Pose2D],
+) -> None:
+    est, _, last = mapped
+    # The robot stands; its scans fit the map best 0.1 m on (another optimum of a changing map, or a
+    # push). A standing P3-DX's encoders do not drift: the pose holds, until such scans have agreed
+    # for `disagree_s`, when the robot is taken as moved unseen and searched for.
+    off = last.compose(Pose2D(0.1, 0.0, 0.0))
+    t0 = 10.0
+    poses, k = [], 0
+    while est.state == State.TRACKING and k < 100:
+        located = est.locate(seen_from(off, seed=k, stamp=t0 + k * SCAN_S), last)
+        poses.append(located.pose)
+        k += 1
+    assert est.state == State.RELOCALIZING and not located.trusted  # held while it searches
+    assert (k - 1) * SCAN_S >= CFG.disagree_s and est.stats["beyond_reach"] == k
+    assert max(p.distance_to(last) for p in poses) < 0.02  # no leap meanwhile
+    found = est.locate(seen_from(off, seed=k, stamp=t0 + k * SCAN_S), last)
+    assert found.trusted and est.matched and found.pose.distance_to(off) < 0.03
+
+
+def test_after_driving_unmatched_the_correction_may_be_as_large_as_odometry_erred(
+    mapped: tuple[PoseEstimator, TransparentMapper, Pose2D],
+) -> None:
+    est, _, last = mapped
+    # Odometry drives 0.5 m on and back with nothing in sight (no echo: no match), and ends 0.08 m
+    # short: more than a standing robot's reach, less than what 1 m of driving can err.
+    odom = last
+    for k in range(50):
+        odom = odom.compose(Pose2D(0.02 if k < 25 else -0.02, 0.0, 0.0))
+        est.locate(scan(np.zeros(BEAMS), 10.0 + k * SCAN_S), odom)
+    true = last.compose(Pose2D(0.08, 0.0, 0.0))
+    found = est.locate(seen_from(true, stamp=10.0 + 50 * SCAN_S), odom)
+    assert found.trusted and est.matched and found.pose.distance_to(true) < 0.03
+    assert est.stats["beyond_reach"] == 0
 
 
 def test_after_unseen_motion_the_wide_search_finds_the_robot_again(

@@ -3,8 +3,12 @@
 The estimator keeps the correction ``map ← odom`` (a `Pose2D`); the pose of a scan is the correction
 composed with odometry's pose at the scan's stamp. Each scan is matched (`matcher.match`) around that
 prior, and the correction follows the match when it is confident: enough beams matched, enough of the
-scan explained, a map with enough obstacle cells, and a jump no larger than `max_jump_m/deg`. Along a
-direction the scan does not determine (a corridor's length) the correction stays as it was.
+scan explained, a map with enough obstacle cells, and a jump no larger than odometry can have erred
+since the last applied match (`jump_base_m/deg`, growing with the way driven and the turn, at most
+`max_jump_m/deg`): the pose does not leap to another optimum of a map that is still changing. Matches
+beyond that which agree with each other for `disagree_s` mean the robot was moved unseen: a wide
+search. Along a direction the scan does not determine (a corridor's length) the correction stays as
+it was.
 
 After an outage (`relocalize`) the robot may have moved unseen: the next scans search a wide window
 (`relocalize_m/deg`) instead, and until one matches the pose is not *trusted* — the daemon maps
@@ -82,7 +86,17 @@ class PoseEstimator:
         self._reason = ""
         self._last_odom: tuple[float, Pose2D] | None = None
         self._standing = True  # by odometry between the last two scans
-        self.stats = {"matches": 0, "rejected": 0, "degenerate": 0, "relocalizations": 0, "gave_up": 0}
+        self._driven_m = 0.0  # odometry's way and turn since the last applied match
+        self._turned_rad = 0.0
+        self._disagreeing: tuple[float, Pose2D] | None = None  # since when, the correction they ask
+        self.stats = {
+            "matches": 0,
+            "rejected": 0,
+            "beyond_reach": 0,
+            "degenerate": 0,
+            "relocalizations": 0,
+            "gave_up": 0,
+        }
 
     def set_mount(self, mount: Mount) -> None:
         """Where the laser sits on the robot (the matcher works on the laser's pose)."""
@@ -96,13 +110,14 @@ class PoseEstimator:
         prior = self.correction.compose(odom)
         cfg = self.config
         self.matched = False
-        if self._last_odom is not None and scan.stamp > self._last_odom[0]:
+        if self._last_odom is not None:
             t0, p0 = self._last_odom
-            dt = scan.stamp - t0
-            self._standing = (
-                abs(wrap_angle(odom.theta - p0.theta)) <= STANDING_TURN_RATE * dt
-                and odom.distance_to(p0) <= STANDING_SPEED * dt
-            )
+            turn, way = abs(wrap_angle(odom.theta - p0.theta)), odom.distance_to(p0)
+            self._driven_m += way
+            self._turned_rad += turn
+            if scan.stamp > t0:
+                dt = scan.stamp - t0
+                self._standing = turn <= STANDING_TURN_RATE * dt and way <= STANDING_SPEED * dt
         self._last_odom = (scan.stamp, odom)
         if not cfg.enabled:
             return Located(prior, True)
@@ -121,12 +136,21 @@ class PoseEstimator:
         else:
             m = matcher.match(self.map, pts, sensor, self._window(), glass=self._glass, config=cfg)
         self.last = m
-        accepted = m is not None and self._confident(m)
-        if accepted:
+        fits = m is not None and m.beams >= cfg.min_beams and m.score >= cfg.min_score
+        if m is not None and fits and self.state == State.TRACKING and not self._within_reach(m):
+            self.stats["beyond_reach"] += 1
+            if self._moved_unseen(scan.stamp, m, odom):
+                self.relocalize("the scans disagree with odometry")
+                return Located(prior, False)
+            fits = False
+        else:
+            self._disagreeing = None
+        if fits:
             assert m is not None
             robot = m.constrained().compose(self._unmount)
             self.correction = robot.compose(odom.inverse())
             self.matched = True
+            self._driven_m = self._turned_rad = 0.0
             self.stats["matches"] += 1
             self.stats["degenerate"] += bool(m.degenerate)
             if self.state != State.TRACKING:
@@ -223,16 +247,42 @@ class PoseEstimator:
             return Window(cfg.search_m, math.radians(cfg.search_deg), *TRACK_WEIGHTS)
         return Window(cfg.relocalize_m, math.radians(cfg.relocalize_deg), *WIDE_WEIGHTS)
 
-    def _confident(self, m: Match) -> bool:
+    def _within_reach(self, m: Match) -> bool:
+        """The match moves the pose no more than odometry can have erred since the last applied one."""
         cfg = self.config
-        if m.beams < cfg.min_beams or m.score < cfg.min_score:
-            return False
-        if self.state != State.TRACKING:
-            return True
+        reach_m = min(cfg.max_jump_m, cfg.jump_base_m + cfg.jump_per_m * self._driven_m)
+        reach_rad = min(
+            math.radians(cfg.max_jump_deg),
+            math.radians(cfg.jump_base_deg)
+            + cfg.jump_per_m * self._driven_m
+            + cfg.jump_per_rad * self._turned_rad,
+        )
         moved = m.constrained()
-        return moved.distance_to(m.prior) <= cfg.max_jump_m and abs(
-            wrap_angle(moved.theta - m.prior.theta)
-        ) <= math.radians(cfg.max_jump_deg)
+        return (
+            moved.distance_to(m.prior) <= reach_m
+            and abs(wrap_angle(moved.theta - m.prior.theta)) <= reach_rad
+        )
+
+    def _moved_unseen(self, stamp: float, m: Match, odom: Pose2D) -> bool:
+        """Another match beyond reach: True once such matches have agreed for `disagree_s`."""
+        cfg = self.config
+        asked = m.constrained().compose(self._unmount).compose(odom.inverse())
+        if self._disagreeing is not None:
+            since, first = self._disagreeing
+            if asked.distance_to(first) <= cfg.jump_base_m and abs(
+                wrap_angle(asked.theta - first.theta)
+            ) <= math.radians(cfg.jump_base_deg):
+                if stamp - since < cfg.disagree_s:
+                    return False
+                _log.warning(
+                    "the scans disagree with odometry",
+                    by_m=round(asked.compose(odom).distance_to(self.correction.compose(odom)), 3),
+                    for_s=round(stamp - since, 2),
+                )
+                self._disagreeing = None
+                return True
+        self._disagreeing = (stamp, asked)
+        return False
 
     def _free_cells(self) -> npt.NDArray[np.bool_]:
         if self._free is None:
