@@ -35,6 +35,7 @@ from glassbot.localization.global_search import global_search
 from glassbot.localization.matcher import Glass, Match, ScanPoints, Window
 from glassbot.localization.targets import update_targets
 from glassbot.mapper.grid import CellClass, GridSpec
+from glassbot.pose_buffer import moved
 from glassbot.types import LaserScan, Pose2D, wrap_angle
 
 _log = log.get_logger(__name__)
@@ -257,32 +258,26 @@ class PoseEstimator:
             + cfg.jump_per_m * self._driven_m
             + cfg.jump_per_rad * self._turned_rad,
         )
-        moved = m.constrained()
-        return (
-            moved.distance_to(m.prior) <= reach_m
-            and abs(wrap_angle(moved.theta - m.prior.theta)) <= reach_rad
-        )
+        return not moved(m.prior, m.constrained(), reach_m, reach_rad)
 
     def _moved_unseen(self, stamp: float, m: Match, odom: Pose2D) -> bool:
         """Another match beyond reach: True once such matches have agreed for `disagree_s`."""
         cfg = self.config
         asked = m.constrained().compose(self._unmount).compose(odom.inverse())
-        if self._disagreeing is not None:
-            since, first = self._disagreeing
-            if asked.distance_to(first) <= cfg.jump_base_m and abs(
-                wrap_angle(asked.theta - first.theta)
-            ) <= math.radians(cfg.jump_base_deg):
-                if stamp - since < cfg.disagree_s:
-                    return False
-                _log.warning(
-                    "the scans disagree with odometry",
-                    by_m=round(asked.compose(odom).distance_to(self.correction.compose(odom)), 3),
-                    for_s=round(stamp - since, 2),
-                )
-                self._disagreeing = None
-                return True
-        self._disagreeing = (stamp, asked)
-        return False
+        earlier = self._disagreeing
+        if earlier is None or moved(earlier[1], asked, cfg.jump_base_m, math.radians(cfg.jump_base_deg)):
+            self._disagreeing = (stamp, asked)  # the first of a run that agrees
+            return False
+        since = earlier[0]
+        if stamp - since < cfg.disagree_s:
+            return False
+        _log.warning(
+            "the scans disagree with odometry",
+            by_m=round(asked.compose(odom).distance_to(self.correction.compose(odom)), 3),
+            for_s=round(stamp - since, 2),
+        )
+        self._disagreeing = None
+        return True
 
     def _free_cells(self) -> npt.NDArray[np.bool_]:
         if self._free is None:

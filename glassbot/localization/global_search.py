@@ -19,6 +19,7 @@ from glassbot.config import LocalizationConfig
 from glassbot.localization import matcher
 from glassbot.localization.field import MatchMap
 from glassbot.localization.matcher import Glass, Match, ScanPoints, Window
+from glassbot.pose_buffer import moved
 from glassbot.types import Pose2D, wrap_angle
 
 HEADING_STEP = math.radians(2.0)
@@ -66,7 +67,7 @@ def distinct_peaks(
 
 
 def _distinct(a: Pose2D, b: Pose2D) -> bool:
-    return a.distance_to(b) > DISTINCT_M or abs(wrap_angle(a.theta - b.theta)) > DISTINCT_RAD
+    return moved(a, b, DISTINCT_M, DISTINCT_RAD)
 
 
 def global_search(
