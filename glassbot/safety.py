@@ -108,8 +108,18 @@ def beam_ahead(
     x = mount.x + r * np.cos(a)
     y = mount.y + r * np.sin(a)
     depth, half = _stopping_box(cfg, robot, v, reach)
+    # Never shorter than the circle a turn on the spot sweeps, and a little: what the laser sees
+    # ahead then holds the robot out of its corners' reach when it turns to go round (a P3-DX's rear
+    # corners are 0.31 m from its centre of rotation; held 0.30 m from a pane's echoes, it swung one
+    # into the glass: glass_room). Echoes only: a mapped cell held the robot short of a waypoint
+    # the path turns at, beside the cell, until the box refused a glass room's only door.
+    depth = max(depth, robot.circumscribed_radius_m + TURN_CLEARANCE_M)
     inside = valid & (x > 0.0) & (x < depth) & (np.abs(y) < half)
     return bool(inside.any())
+
+
+# How much farther than its corners reach an echo ahead holds the robot (the range noise, 12 mm).
+TURN_CLEARANCE_M = 0.05
 
 
 def mapped_obstacle_ahead(

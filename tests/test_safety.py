@@ -4,6 +4,7 @@ import math
 from collections.abc import Callable
 
 import numpy as np
+import pytest
 
 from glassbot import safety
 from glassbot.config import Mount, RobotConfig, SafetyConfig
@@ -96,6 +97,21 @@ def test_the_box_ends_where_the_robot_turns() -> None:
     classes[r, c] = CellClass.OBSTACLE  # the cell spans 0.45-0.60 m
     assert safety.mapped_obstacle_ahead(CFG, classes, grid, Pose2D(0, 0, 0), 0.1, robot=P3DX, reach=1.0)
     assert not safety.mapped_obstacle_ahead(CFG, classes, grid, Pose2D(0, 0, 0), 0.1, robot=P3DX, reach=0.1)
+
+
+def test_the_box_reaches_past_the_circle_a_turn_on_the_spot_sweeps() -> None:
+    # A P3-DX's rear corners are 0.31 m from its centre of rotation. Held by a pane 0.30 m ahead, it
+    # turned on the spot to go round and swung a corner into the glass (glass_room): whatever holds
+    # it must lie beyond that circle, however near the waypoint where it turns.
+    assert P3DX.circumscribed_radius_m == pytest.approx(0.31, abs=0.005)
+    mount = Mount(x=0.0)
+    for ahead in (0.30, 0.33, 0.35):
+        pane = np.full(1081, 5.0)
+        pane[530:551] = ahead
+        for reach in (0.0, 0.05, 0.1):
+            assert safety.beam_ahead(CFG, _scan(pane), mount, 0.05, robot=P3DX, reach=reach), (ahead, reach)
+    pane[530:551] = 0.38  # beyond it, and beyond the waypoint: the robot drives on and turns there
+    assert not safety.beam_ahead(CFG, _scan(pane), mount, 0.05, robot=P3DX, reach=0.1)
 
 
 def test_the_box_is_as_wide_and_as_far_ahead_as_the_robots_footprint() -> None:
