@@ -473,8 +473,8 @@ class DaemonConfig(_Section, frozen=True):
     # A plan that fails in a way the map may undo (start or goal in fresh obstacles, no way through
     # now) holds the robot and is retried as the map changes; the mission fails after this long.
     plan_retry_s: NonNegative = 15.0
-    # Obstacle cells blocked this long are established: a goal in them (or in their lethal band) is
-    # refused at once rather than waited for (glassbot/replanning.py).
+    # Obstacle cells blocked this long are established: a new mission's goal in them (or in their
+    # lethal band) is refused rather than waited for (glassbot/replanning.py).
     established_obstacle_s: NonNegative = 1.0
     # The control socket (glassbot/control.py): at this many connections a new one closes the one
     # idle longest (so `glassbot stop` always gets in); kept below LimitNOFILE minus a reserve.

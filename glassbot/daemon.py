@@ -436,17 +436,18 @@ class Daemon:
             **({"waited_s": round(waited, 2)} if waited else {}),
         )
 
-    def _final(self, err: planner.PlanError, now: float) -> bool:
-        """Whether waiting for the map cannot help (glassbot/replanning.py)."""
+    def _final(self, err: planner.PlanError, now: float, *, running: bool) -> bool:
+        """Whether waiting for the map cannot help (glassbot/replanning.py): at the mission's start,
+        or while it `running`."""
         blockers = err.blockers if isinstance(err, planner.GoalBlocked) else ()
         established = self.obstacle_age.established(blockers, now, self.cfg.daemon.established_obstacle_s)
-        return is_final(err, goal_established=established)
+        return is_final(err, goal_established=established, running=running)
 
     def _no_plan(self, mission: Mission, err: planner.PlanError) -> Outcome:
         now = self._last_replan = time.monotonic()
         self._replan_now = False
         first = self._retry.waiting_since is None
-        outcome = self._retry.failed(err, now, final=self._final(err, now))
+        outcome = self._retry.failed(err, now, final=self._final(err, now, running=True))
         self.plan = None  # the old path is what failed: nothing to follow
         if outcome is Outcome.FAILED:
             waited = self._retry.waited(now)
@@ -575,7 +576,7 @@ class Daemon:
         try:
             first = None if pose is None else self._plan(pose, goal, self._map_surfaces())
         except planner.PlanError as err:
-            if self._final(err, time.monotonic()):
+            if self._final(err, time.monotonic(), running=False):
                 self._refusal = running
                 _log.warning(
                     "mission refused", goal=list(goal), reason=str(_fail_reason(err)), detail=str(err)

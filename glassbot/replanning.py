@@ -5,13 +5,18 @@ just met, a phantom comes and goes, the robot's own start cell fills with fresh 
 failed plan ends the mission at once only when waiting cannot help:
 
 - `OutsideGrid` (the start or the goal is off the map): final;
-- `GoalBlocked` whose blocking cells are *established* (blocked for ``daemon.established_obstacle_s``
-  and more, e.g. a wall the laser has seen for a while; never a pane inferred from mirror images
-  alone, which later views may withdraw): final; at mission start it is refused in
-  the reply, as a ``goto`` into a wall should be;
-- everything else (`StartBlocked`, `GoalBlocked` in fresh cells, `Unreachable` on this map): the
-  daemon holds the robot (zero velocity), plans again as the map changes, and fails the mission
-  with the last planner error only when no plan has come for ``daemon.plan_retry_s``.
+- `GoalBlocked` at mission start whose blocking cells are *established* (blocked for
+  ``daemon.established_obstacle_s`` and more, e.g. a wall the laser has seen for a while; never a
+  pane inferred from mirror images alone, which later views may withdraw): refused in the reply,
+  as a ``goto`` into a wall should be;
+- everything else (`StartBlocked`, `GoalBlocked` in fresh cells, `Unreachable` on this map), and a
+  `GoalBlocked` once the mission runs, whatever blocks the goal: the daemon holds the robot (zero
+  velocity), plans again as the map changes, and fails the mission with the last planner error
+  only when no plan has come for ``daemon.plan_retry_s``. What blocks a goal after it was accepted
+  has been mapped since, fresh by definition: two echoes of a mirror image of the corridor's wall,
+  seen through an office's glass front from 5 m, established after a second, ended a mission at
+  its sixth second (bench/worlds/office_front, seed 0); the glass-aware mapper clears such a row
+  once it finds the pane.
 
 `PlanRetry` is the clock of one mission's waiting (time is passed in: a test can play it with any
 numbers); `ObstacleAge` remembers since when each cell has been blocked.
@@ -84,12 +89,13 @@ class ObstacleAge:
         return any(self._since[c] <= now - min_s for c in cells)
 
 
-def is_final(err: PlanError, *, goal_established: bool) -> bool:
-    """Whether `err` ends a mission at once (see the module doc); `goal_established`: the cells that
-    block the goal (`GoalBlocked.blockers`) are established obstacles."""
+def is_final(err: PlanError, *, goal_established: bool, running: bool = False) -> bool:
+    """Whether `err` refuses a mission at its start, or (`running`) ends it at once (see the module
+    doc); `goal_established`: the cells that block the goal (`GoalBlocked.blockers`) are established
+    obstacles."""
     if isinstance(err, OutsideGrid):
         return True
-    return isinstance(err, GoalBlocked) and goal_established
+    return isinstance(err, GoalBlocked) and goal_established and not running
 
 
 class PlanRetry:

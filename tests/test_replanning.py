@@ -42,10 +42,13 @@ def test_a_final_failure_fails_at_once_and_no_limit_means_no_wait() -> None:
     assert PlanRetry(limit_s=0.0).failed(UNREACHABLE, 100.0, final=False) is Outcome.FAILED
 
 
-def test_only_the_map_edge_and_established_obstacles_at_the_goal_are_final() -> None:
+def test_only_the_map_edge_and_established_obstacles_at_a_new_goal_are_final() -> None:
     assert is_final(OFF_THE_MAP, goal_established=False)
     assert is_final(IN_A_WALL, goal_established=True)
     assert not is_final(IN_A_WALL, goal_established=False)
+    # Once the mission runs, what blocks its goal has been mapped since it was accepted: waited for.
+    assert not is_final(IN_A_WALL, goal_established=True, running=True)
+    assert is_final(OFF_THE_MAP, goal_established=False, running=True)
     assert not is_final(UNREACHABLE, goal_established=True)
     assert not is_final(BOXED_IN, goal_established=True)
 
