@@ -339,12 +339,34 @@ class Daemon:
         try:
             new = self._plan(pose, mission.goal, surfaces)
         except planner.PlanError as err:
-            outcome = self._no_plan(mission, err)
-            if outcome is Outcome.WAITING:
-                self._approach_goal(pose, mission.goal, surfaces)
-            return outcome
+            retried = self._retry_refused_way(pose, mission.goal)
+            if retried is None:
+                outcome = self._no_plan(mission, err)
+                if outcome is Outcome.WAITING:
+                    self._approach_goal(pose, mission.goal, surfaces)
+                return outcome
+            new = retried
         self._follow(new)
         return Outcome.PLANNED
+
+    def _retry_refused_way(self, pose: Pose2D, goal: tuple[float, float]) -> planner.Plan | None:
+        """No way round what the stopping box refused: the plan through it, if it is the only way
+        (RefusedWay.retry), else None."""
+        forgotten = self._refusal.retry()
+        if forgotten is None:
+            return None
+        try:
+            new = self._plan(pose, goal, self._map_surfaces())
+        except planner.PlanError:
+            self._refusal.restore(forgotten)
+            return None
+        _log.warning(
+            "the way the stopping box refused is the only way: trying it again",
+            cells=int(forgotten.sum()),
+            retry=self._refusal.retries,
+            of=RefusedWay.RETRIES,
+        )
+        return new
 
     def _planning_classes(self) -> npt.NDArray[np.int8]:
         """The map the planner reads: the current classes, with the way the stopping box refused in

@@ -26,9 +26,13 @@ path the inscribed radius clear of where obstacles lie; the box is the robot's f
 a robot a centimetre off its path, or one whose footprint is wider than its inscribed circle, can
 stand facing its waypoint with an obstacle in the box for ever while every replan sends it the same
 way. After `after_s` of that, the cells under the box ahead of the robot are refused: blocked for
-the planner for the rest of the mission, which finds another way or none (then the mission waits
-and fails like any unreachable goal). The goal's clearance is refused last, when the box holds
-nothing else new: refused, it blocks the goal from every side. The safety box reads the map's
+the planner for the rest of the mission, which finds another way. When the refused cells leave no
+way at all, they are forgotten and the way is tried again (`retry`), at most `RETRIES` times a
+mission; after that the mission waits and fails like any unreachable goal. The box refused a glass
+room's only door when the robot came at it askew, and the mission drove round the room looking for
+another, then failed `unreachable` (glass_room, seed 1, recorded): from another side, on a map
+that has changed since, the box may let it through. The goal's clearance is refused last, when the
+box holds nothing else new: refused, it blocks the goal from every side. The safety box reads the map's
 classes as they are, and the refused cells as whole squares (`Daemon._surfaces`): it holds the
 robot wherever it did before.
 """
@@ -129,6 +133,8 @@ class PlanRetry:
 class RefusedWay:
     """The cells of a way that the stopping box refused, holding the robot facing it for `after_s`."""
 
+    RETRIES = 2  # times a mission tries a refused way again when it is the only one
+
     def __init__(self, size: int, after_s: float, spare: npt.NDArray[np.bool_] | None = None) -> None:
         self.cells = np.zeros(size, dtype=np.bool_)  # flat, refused for the rest of the mission
         self.after_s = after_s
@@ -137,7 +143,24 @@ class RefusedWay:
         # still be reached from another.
         self.spare = spare
         self.refusals = 0
+        self.retries = 0
         self._since: float | None = None
+
+    def retry(self) -> npt.NDArray[np.bool_] | None:
+        """The refused cells leave the planner no way: forget them for another try (at most
+        `RETRIES` times). Returns what was forgotten, for `restore`; None when nothing was."""
+        if self.retries >= self.RETRIES or not self.cells.any():
+            return None
+        forgotten = self.cells.copy()
+        self.cells[:] = False
+        self.retries += 1
+        self._since = None
+        return forgotten
+
+    def restore(self, forgotten: npt.NDArray[np.bool_]) -> None:
+        """The try without them found no way either: they were not what stood in it."""
+        self.cells |= forgotten
+        self.retries -= 1
 
     def released(self) -> None:
         """The robot drives, turns, or is held for another reason: the box's hold is over."""

@@ -28,6 +28,7 @@ from glassbot.demo import daemon_config, follow_mission, run_mission
 from glassbot.mapper import CellClass
 from glassbot.mapper.mapfile import load_layers, load_ros_map
 from glassbot.mapper.mapset import load_map
+from glassbot.replanning import RefusedWay
 from glassbot.sim.p3dx_emulator import P3dxFirmware
 from glassbot.sim.robot import SimRobot
 from glassbot.sim.runner import Endpoints, Simulation, SimulationThread
@@ -169,6 +170,8 @@ async def test_a_way_the_stopping_box_keeps_refusing_ends_in_unreachable_not_a_s
         assert mission["state"] == "failed" and mission["reason"] == "unreachable", mission
         assert mission["elapsed_s"] < 60.0  # the refusal (3 s), then plan_retry_s, not the timeout
         assert "the stopping box keeps refusing the planned way" in caplog.text
+        # The passage is the only way: tried again, a bounded number of times, then given up.
+        assert caplog.text.count("the way the stopping box refused is the only way") == RefusedWay.RETRIES
         assert r.sim.collisions == 0 and r.sim.robot.cmd_v == 0.0
         assert r.sim.robot.true_pose.x < 2.5  # it never entered the passage
 

@@ -122,3 +122,23 @@ def test_the_goals_clearance_is_refused_only_when_the_box_holds_nothing_else_new
     # Held again with nothing but the clearance left to refuse: the way to the goal is refused.
     assert way.held(2.0, box)
     assert np.flatnonzero(way.cells).tolist() == [52, 53, 54, 55] and way.refusals == 2
+
+
+def test_a_refused_way_that_leaves_no_other_is_tried_again_a_bounded_number_of_times() -> None:
+    way = RefusedWay(10, after_s=1.0)
+    assert way.retry() is None  # nothing refused: nothing to try again
+    box = np.array([2, 3], dtype=np.int64)
+    assert not way.held(0.0, box) and way.held(1.0, box)
+    # The planner finds no way round cells 2-3 but one through them: forgotten, the way is tried again.
+    forgotten = way.retry()
+    assert forgotten is not None and np.flatnonzero(forgotten).tolist() == [2, 3]
+    assert not way.cells.any() and way.retries == 1
+    # No way through them either: they were not what stood in it, and they stay refused.
+    way.restore(forgotten)
+    assert np.flatnonzero(way.cells).tolist() == [2, 3] and way.retries == 0
+    # Each retry starts a whole hold afresh; after RETRIES of them the refusal stands for good.
+    for _ in range(RefusedWay.RETRIES):
+        assert way.retry() is not None
+        assert not way.held(10.0, box) and way.held(11.0, box)
+    assert way.retry() is None
+    assert np.flatnonzero(way.cells).tolist() == [2, 3]
