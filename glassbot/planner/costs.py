@@ -60,14 +60,26 @@ def lethal_radius_m(config: PlannerConfig, robot: RobotConfig, resolution: float
     return robot.inscribed_radius_m + config.lethal_margin_m + half_diagonal_m(resolution)
 
 
+@njit
+def cost_of(d: float, lethal_d: float, inscribed: float, inflation: float, scaling: float) -> int:
+    """The cost where the nearest obstacle may be `d` metres away: LETHAL within `lethal_d`,
+    ``252 exp(-scaling (d - inscribed))`` out to `inflation`, 0 beyond (the module doc)."""
+    if d <= lethal_d * (1.0 + _REL_TOL):
+        return LETHAL
+    if d > inflation:
+        return 0
+    return min(MAX_COST, math.floor(MAX_COST * math.exp(-scaling * (d - inscribed)) + 0.5))
+
+
+def cost_terms(config: PlannerConfig, robot: RobotConfig) -> tuple[float, float, float, float]:
+    """`cost_of`'s arguments after `d`, from the planner's settings and the robot's footprint."""
+    r = robot.inscribed_radius_m
+    return r + config.lethal_margin_m, r, config.inflation_radius_m, config.cost_scaling_factor
+
+
 def cost_at(config: PlannerConfig, robot: RobotConfig, d: float) -> int:
     """The cost of a cell whose nearest obstacle may be `d` metres away (``d`` as in the module doc)."""
-    if d <= (robot.inscribed_radius_m + config.lethal_margin_m) * (1.0 + _REL_TOL):
-        return LETHAL
-    if d > config.inflation_radius_m:
-        return 0
-    value = MAX_COST * math.exp(-config.cost_scaling_factor * (d - robot.inscribed_radius_m))
-    return min(MAX_COST, round(value))
+    return int(cost_of(d, *cost_terms(config, robot)))
 
 
 @functools.lru_cache(maxsize=8)
@@ -179,7 +191,7 @@ def _segment_distance(px: float, py: float, x0: float, y0: float, x1: float, y1:
 
 
 @njit
-def _box_distance(px: float, py: float, x0: float, y0: float, size: float) -> float:
+def box_distance(px: float, py: float, x0: float, y0: float, size: float) -> float:
     """From (px, py) to the square [x0, x0 + size] × [y0, y0 + size] (0 inside)."""
     dx = max(x0 - px, 0.0, px - x0 - size)
     dy = max(y0 - py, 0.0, py - y0 - size)
@@ -187,7 +199,7 @@ def _box_distance(px: float, py: float, x0: float, y0: float, size: float) -> fl
 
 
 @njit
-def _cell_distance(  # noqa: PLR0917 (a numba helper)
+def cell_distance(  # noqa: PLR0917 (a numba helper)
     qx: float,
     qy: float,
     k: int,
@@ -209,14 +221,14 @@ def _cell_distance(  # noqa: PLR0917 (a numba helper)
         return _segment_distance(qx, qy, x0[k], y0[k], x1[k], y1[k]) - pane_radius - margin
     m = int(mask[k])
     if m == 0:
-        return _box_distance(qx, qy, bx, by, resolution)
+        return box_distance(qx, qy, bx, by, resolution)
     size = resolution / sub
     best = np.inf
     for bit in range(sub * sub):
         if m >> bit & 1:
             sy = bit // sub
             sx = bit - sy * sub
-            best = min(best, _box_distance(qx, qy, bx + sx * size, by + sy * size, size))
+            best = min(best, box_distance(qx, qy, bx + sx * size, by + sy * size, size))
     return best - margin
 
 
@@ -270,22 +282,16 @@ def _surface_costs(  # noqa: PLR0917 (a numba kernel: positional arrays)
                 cc = c + off_c[i]
                 if rr < 0 or rr >= h or cc < 0 or cc >= w or not raw[rr, cc]:
                     continue
-                d = _cell_distance(
+                d = cell_distance(
                     qx, qy, rr * w + cc, cc * resolution, rr * resolution, x0, y0, x1, y1, mask, margin,
                     pane_radius, sub, resolution,
                 )  # fmt: skip
                 best = min(best, d)
-            if best <= lethal_d * (1.0 + _REL_TOL):
-                dst[c + 1] = LETHAL
-            elif best > inflation:
-                dst[c + 1] = 0
-            else:
-                v = math.floor(MAX_COST * math.exp(-scaling * (best - inscribed)) + 0.5)
-                dst[c + 1] = min(MAX_COST, v)
+            dst[c + 1] = cost_of(best, lethal_d, inscribed, inflation, scaling)
 
 
 @functools.lru_cache(maxsize=8)
-def _offsets(big_r: int, resolution: float) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], F64]:
+def offsets(big_r: int, resolution: float) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], F64]:
     """The cell offsets within `big_r`, nearest first, and their centre distances (m)."""
     dr, dc = np.mgrid[-big_r : big_r + 1, -big_r : big_r + 1]
     d = np.hypot(dr, dc).ravel() * resolution
@@ -320,12 +326,11 @@ def surface_costs_padded(
     out[[0, -1], :] = BLOCKED
     out[:, [0, -1]] = BLOCKED
     ox, oy = origin
-    off_r, off_c, off_d = _offsets(big_r, resolution)
+    off_r, off_c, off_d = offsets(big_r, resolution)
     _surface_costs(
         raw, surfaces.x0 - ox, surfaces.y0 - oy, surfaces.x1 - ox, surfaces.y1 - oy, surfaces.mask,
         surfaces.margin, PANE_RADIUS_M, SUB, resolution, off_r, off_c, off_d,
-        robot.inscribed_radius_m + config.lethal_margin_m, robot.inscribed_radius_m,
-        config.inflation_radius_m, config.cost_scaling_factor, squares, out,
+        *cost_terms(config, robot), squares, out,
     )  # fmt: skip
     if surfaces.continuations is not None:
         _price_continuations(out, surfaces.continuations.reshape(h, w) & ~raw, table, big_r)
