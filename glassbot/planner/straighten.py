@@ -14,8 +14,11 @@ obstacle lies (`glassbot.planner.surfaces`), sampled every `STEP_M`:
 
 - its clearance nowhere falls below theirs, or into the cost band (``planner.inflation_radius_m``)
   where theirs does not: as pruning's shortcuts, it cuts no corner into dearer ground;
-- it costs no more to drive: the cost of the clearance (`costs.cost_at`, and the price of the cells
+- it costs no more to drive: the cost of the clearance (`costs.cost_of`, and the price of the cells
   where a glass screen may go on) plus NavFn's neutral cost, integrated along it.
+
+Legs whose pieces all stay clear of the cost band are left as pruning made them: only near
+obstacles can the lattice have put a waypoint where a straight leg would be clearer.
 
 The walk is greedy, as pruning's: from an anchor (first the start) the farthest of the next
 `LOOKAHEAD` waypoints that a qualifying leg reaches becomes the next anchor (not the last before the
