@@ -332,6 +332,23 @@ def test_a_goal_cut_off_is_approached_to_the_nearest_point_clear_of_the_wall(mod
     assert p.waypoints[-1] == point
 
 
+@pytest.mark.parametrize("mode", ["cost", "paper"])
+def test_a_robot_held_where_its_centre_may_not_be_still_approaches_a_goal_cut_off(mode: str) -> None:
+    # Fresh obstacles beside a robot held still (the south wall, 0.1 m from its centre, inside its
+    # lethal region): it waits nearer the goal, led out as a plan's start escape leads it.
+    classes, grid, _, goal = _sealed_goal()
+    cfg = PlannerConfig(mode=mode)  # type: ignore[arg-type]
+    pressed = (1.5, RES + 0.1)
+    with pytest.raises(Unreachable):
+        plan(classes, pressed, goal, grid=grid, config=cfg)
+    point = approach_point(classes, pressed, goal, grid=grid, config=cfg)
+    assert point is not None
+    assert math.dist(point, goal) < math.dist(pressed, goal) - cfg.approach_gain_m
+    assert WALL_Y[0] - point[1] >= P3DX.circumscribed_radius_m  # clear of the wall it waits at
+    p = plan(classes, pressed, point, grid=grid, config=cfg)
+    assert p.escape_cells > 0 and p.waypoints[-1] == point
+
+
 def test_no_approach_when_the_robot_already_stands_as_near_as_it_may() -> None:
     classes, grid, _, goal = _sealed_goal()
     near = approach_point(classes, (3.0, 1.0), goal, grid=grid)

@@ -417,25 +417,36 @@ def approach_point(
     nearest `goal` that a path from `start` reaches and that keeps clear of the obstacles (no dearer
     than a cell the circumscribed radius + margin away from one; the paper mode: outside the
     inflation). None when there is no such cell at least `min_gain_m` (default
-    ``planner.approach_gain_m``) nearer the goal than the start, or when the start itself is where the
-    robot's centre may not be. Other arguments as `plan`'s; raises `OutsideGrid` for a start or goal
-    off the map.
+    ``planner.approach_gain_m``) nearer the goal than the start. A start where the robot's centre may
+    not be (fresh obstacles mapped beside a robot held still) reaches from the nearest cell it may
+    be in, as a plan's start escape leads it there (None when there is none within
+    ``planner.start_escape_m``): glass_room, seed 2, recorded, waited its whole ``plan_retry_s``
+    0.37 m from a pane withdrawn and found again, where the views from nearer the goal would have
+    found it. Other arguments as `plan`'s; raises `OutsideGrid` for a start or goal off the map.
     """
     cfg, bot, cls, g = _settings(classes, grid, config, robot)
     start_xy = (float(start[0]), float(start[1]))
     goal_xy = (float(goal[0]), float(goal[1]))
     sr, sc = _cell_of(g, start_xy, "start")
     gr, gc = _cell_of(g, goal_xy, "goal")
-    mode = _mode(blocked_cells(cls, cfg), cfg, bot, g, surfaces)
+    raw = blocked_cells(cls, cfg)
+    mode = _mode(raw, cfg, bot, g, surfaces)
     surface, level = mode.surface, mode.block_level
+    fr, fc = sr, sc  # where the search for the approach starts
     if surface[sr + 1, sc + 1] >= level:
-        return None
+        anywhere = np.zeros(surface.shape, dtype=np.int32)  # every cell out of the region will do
+        escape, _ = escape_path(
+            padded_blocked(raw), surface >= level, anywhere, (sr, sc), cfg.start_escape_m / g.resolution
+        )
+        if escape is None:
+            return None
+        fr, fc = int(escape[-1, 0]), int(escape[-1, 1])
     if cfg.mode == "cost":
-        reached = interior(least_costs_padded(surface, (sr, sc))) >= 0
+        reached = interior(least_costs_padded(surface, (fr, fc))) >= 0
         clear = cost_mode.cost_at(cfg, bot, bot.circumscribed_radius_m + cfg.margin_m)
         reached &= interior(surface) <= clear
     else:
-        reached = interior(wavefront_padded(surface.view(np.bool_), (sr, sc))) >= 0
+        reached = interior(wavefront_padded(surface.view(np.bool_), (fr, fc))) >= 0
     rows, cols = np.nonzero(reached)
     if rows.size == 0:
         return None
