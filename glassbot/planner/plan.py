@@ -420,9 +420,9 @@ def approach_point(
     ``planner.approach_gain_m``) nearer the goal than the start. A start where the robot's centre may
     not be (fresh obstacles mapped beside a robot held still) reaches from the nearest cell it may
     be in, as a plan's start escape leads it there (None when there is none within
-    ``planner.start_escape_m``): glass_room, seed 2, recorded, waited its whole ``plan_retry_s``
-    0.37 m from a pane withdrawn and found again, where the views from nearer the goal would have
-    found it. Other arguments as `plan`'s; raises `OutsideGrid` for a start or goal off the map.
+    ``planner.start_escape_m``): in glass_room, seed 2, recorded, a robot 0.37 m from a glass
+    room's corner got no approach and stood its whole ``plan_retry_s`` where it saw nothing new.
+    Other arguments as `plan`'s; raises `OutsideGrid` for a start or goal off the map.
     """
     cfg, bot, cls, g = _settings(classes, grid, config, robot)
     start_xy = (float(start[0]), float(start[1]))
