@@ -36,9 +36,8 @@ import numpy.typing as npt
 from glassbot.config import PlannerConfig, RobotConfig
 from glassbot.jit import njit
 from glassbot.mapper.grid import GridSpec
-from glassbot.mapper.mirror import SUB
 from glassbot.planner import dijkstra
-from glassbot.planner.costs import MAX_COST, box_distance, cell_distance, cost_of, cost_terms, offsets
+from glassbot.planner.costs import MAX_COST, cost_of, cost_terms, nearest_obstacle, offsets
 from glassbot.planner.inflate import inflate_padded
 from glassbot.planner.layout import BoolGrid
 from glassbot.planner.surfaces import PANE_RADIUS_M, CellSurfaces
@@ -47,51 +46,6 @@ F64 = npt.NDArray[np.float64]
 
 STEP_M = 0.02  # a leg is judged at points this far apart
 LOOKAHEAD = 8  # waypoints a leg may reach over: pruning has straightened the rest already
-
-
-@njit
-def _clearance(  # noqa: PLR0917 (a numba kernel: positional arrays)
-    qx: float,
-    qy: float,
-    blocked: npt.NDArray[np.bool_],
-    x0: F64,
-    y0: F64,
-    x1: F64,
-    y1: F64,
-    mask: npt.NDArray[np.uint16],
-    margin: float,
-    squares: bool,
-    resolution: float,
-    off_r: npt.NDArray[np.int64],
-    off_c: npt.NDArray[np.int64],
-    off_d: F64,
-    cap: float,
-) -> float:
-    """How near (qx, qy) (grid frame) the nearest obstacle of `blocked` may be, at most `cap`: where
-    its surface says, or anywhere in its square (`squares`). Cells are visited nearest first until
-    none can be nearer than the nearest found."""
-    h, w = blocked.shape
-    r = math.floor(qy / resolution)
-    c = math.floor(qx / resolution)
-    # A point anywhere in its cell, an obstacle anywhere in its own: a full diagonal, and the margins.
-    slack = resolution * math.sqrt(2.0) + PANE_RADIUS_M + margin
-    best = cap
-    for i in range(off_d.shape[0]):
-        if off_d[i] - slack >= best:
-            break
-        rr = r + off_r[i]
-        cc = c + off_c[i]
-        if rr < 0 or rr >= h or cc < 0 or cc >= w or not blocked[rr, cc]:
-            continue
-        if squares:
-            d = box_distance(qx, qy, cc * resolution, rr * resolution, resolution)
-        else:
-            d = cell_distance(
-                qx, qy, rr * w + cc, cc * resolution, rr * resolution, x0, y0, x1, y1, mask, margin,
-                PANE_RADIUS_M, SUB, resolution,
-            )  # fmt: skip
-        best = min(best, d)
-    return best
 
 
 @njit
@@ -126,6 +80,8 @@ def _leg(  # noqa: PLR0917 (a numba kernel: positional arrays)
     the cap, and nothing is searched. The walk stops, with what it has, once the clearance is below
     `least` or the cost above `most`: the leg fails either way."""
     lethal_d, inscribed, inflation, scaling = terms
+    # A point anywhere in its cell, an obstacle anywhere in its own: a full diagonal, and the margins.
+    slack = resolution * math.sqrt(2.0) + PANE_RADIUS_M + margin
     length = math.hypot(bx - ax, by - ay)
     n = max(1, math.ceil(length / STEP_M))
     worst = inflation
@@ -136,20 +92,20 @@ def _leg(  # noqa: PLR0917 (a numba kernel: positional arrays)
         t = (k + 0.5) / n
         qx = ax + t * (bx - ax)
         qy = ay + t * (by - ay)
-        r = math.floor(qy / resolution) + 1
-        c = math.floor(qx / resolution) + 1
+        r = math.floor(qy / resolution)
+        c = math.floor(qx / resolution)
         d = inflation
-        if near[r, c]:
-            d = _clearance(
-                qx, qy, blocked, x0, y0, x1, y1, mask, margin, squares, resolution, off_r, off_c, off_d,
-                inflation,
+        if near[r + 1, c + 1]:
+            d = nearest_obstacle(
+                qx, qy, r, c, blocked, x0, y0, x1, y1, mask, margin, squares, resolution, off_r, off_c,
+                off_d, slack, inflation,
             )  # fmt: skip
             worst = min(worst, d)
         cost = cost_of(d, lethal_d, inscribed, inflation, scaling)
-        if near_continuations[r, c]:
-            dc = _clearance(
-                qx, qy, continuations, x0, y0, x1, y1, mask, 0.0, True, resolution, off_r, off_c, off_d,
-                inflation,
+        if near_continuations[r + 1, c + 1]:
+            dc = nearest_obstacle(
+                qx, qy, r, c, continuations, x0, y0, x1, y1, mask, 0.0, True, resolution, off_r, off_c,
+                off_d, slack, inflation,
             )  # fmt: skip
             cost = max(cost, min(MAX_COST, cost_of(dc, lethal_d, inscribed, inflation, scaling)))
         total += dijkstra.NEUTRAL + cost
