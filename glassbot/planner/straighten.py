@@ -29,6 +29,7 @@ two). The goal stays.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -48,40 +49,28 @@ STEP_M = 0.02  # a leg is judged at points this far apart
 LOOKAHEAD = 8  # waypoints a leg may reach over: pruning has straightened the rest already
 
 
+# The map a leg is judged on, for the kernels: (blocked, near, x0, y0, x1, y1, mask, margin, squares,
+# continuations, near continuations, resolution, offsets' rows, columns and distances, cost terms).
+# `near` (padded) marks the cells within the search's reach of a blocked one, and so for the
+# continuations: elsewhere the clearance is the cap, and nothing is searched.
+LegMap = tuple[Any, ...]
+
+
 @njit
-def _leg(  # noqa: PLR0917 (a numba kernel: positional arrays)
-    ax: float,
-    ay: float,
-    bx: float,
-    by: float,
-    blocked: npt.NDArray[np.bool_],
-    near: npt.NDArray[np.bool_],
-    x0: F64,
-    y0: F64,
-    x1: F64,
-    y1: F64,
-    mask: npt.NDArray[np.uint16],
-    margin: float,
-    squares: bool,
-    continuations: npt.NDArray[np.bool_],
-    near_continuations: npt.NDArray[np.bool_],
-    resolution: float,
-    off_r: npt.NDArray[np.int64],
-    off_c: npt.NDArray[np.int64],
-    off_d: F64,
-    terms: tuple[float, float, float, float],
-    least: float,
-    most: float,
+def _leg(  # noqa: PLR0917 (a numba kernel)
+    ax: float, ay: float, bx: float, by: float, lm: LegMap, least: float, most: float
 ) -> tuple[float, float]:
-    """(least clearance, cost to drive) of the straight leg a-b (grid frame), judged at points
-    STEP_M or less apart. The cost is NEUTRAL plus the cost of the clearance, or of the nearest cell
-    where a screen may go on (`continuations`) where that is dearer, times the length. `near`
-    (padded) marks the cells within the search's reach of a blocked one: elsewhere the clearance is
-    the cap, and nothing is searched. The walk stops, with what it has, once the clearance is below
-    `least` or the cost above `most`: the leg fails either way."""
+    """(least clearance, cost to drive) of the straight leg a-b (grid frame) on the map `lm`,
+    judged at points STEP_M or less apart. The cost is NEUTRAL plus the cost of the clearance, or of
+    the nearest cell where a screen may go on where that is dearer, times the length. The walk
+    stops, with what it has, once the clearance is below `least` or the cost above `most`: the leg
+    fails either way."""
+    blocked, near, x0, y0, x1, y1, mask, margin, squares, cont, near_cont, res, off_r, off_c, off_d, terms = (
+        lm
+    )
     lethal_d, inscribed, inflation, scaling = terms
     # A point anywhere in its cell, an obstacle anywhere in its own: a full diagonal, and the margins.
-    slack = resolution * math.sqrt(2.0) + PANE_RADIUS_M + margin
+    slack = res * math.sqrt(2.0) + PANE_RADIUS_M + margin
     length = math.hypot(bx - ax, by - ay)
     n = max(1, math.ceil(length / STEP_M))
     worst = inflation
@@ -92,20 +81,20 @@ def _leg(  # noqa: PLR0917 (a numba kernel: positional arrays)
         t = (k + 0.5) / n
         qx = ax + t * (bx - ax)
         qy = ay + t * (by - ay)
-        r = math.floor(qy / resolution)
-        c = math.floor(qx / resolution)
+        r = math.floor(qy / res)
+        c = math.floor(qx / res)
         d = inflation
         if near[r + 1, c + 1]:
             d = nearest_obstacle(
-                qx, qy, r, c, blocked, x0, y0, x1, y1, mask, margin, squares, resolution, off_r, off_c,
-                off_d, slack, inflation,
+                qx, qy, r, c, blocked, x0, y0, x1, y1, mask, margin, squares, res, off_r, off_c, off_d,
+                slack, inflation,
             )  # fmt: skip
             worst = min(worst, d)
         cost = cost_of(d, lethal_d, inscribed, inflation, scaling)
-        if near_continuations[r + 1, c + 1]:
+        if near_cont[r + 1, c + 1]:
             dc = nearest_obstacle(
-                qx, qy, r, c, continuations, x0, y0, x1, y1, mask, 0.0, True, resolution, off_r, off_c,
-                off_d, slack, inflation,
+                qx, qy, r, c, cont, x0, y0, x1, y1, mask, 0.0, True, res, off_r, off_c, off_d, slack,
+                inflation,
             )  # fmt: skip
             cost = max(cost, min(MAX_COST, cost_of(dc, lethal_d, inscribed, inflation, scaling)))
         total += dijkstra.NEUTRAL + cost
@@ -113,39 +102,17 @@ def _leg(  # noqa: PLR0917 (a numba kernel: positional arrays)
 
 
 @njit
-def _straighten(  # noqa: PLR0917 (a numba kernel: positional arrays)
-    xs: F64,
-    ys: F64,
-    first: int,
-    lookahead: int,
-    blocked: npt.NDArray[np.bool_],
-    near: npt.NDArray[np.bool_],
-    x0: F64,
-    y0: F64,
-    x1: F64,
-    y1: F64,
-    mask: npt.NDArray[np.uint16],
-    margin: float,
-    squares: bool,
-    continuations: npt.NDArray[np.bool_],
-    near_continuations: npt.NDArray[np.bool_],
-    resolution: float,
-    off_r: npt.NDArray[np.int64],
-    off_c: npt.NDArray[np.int64],
-    off_d: F64,
-    terms: tuple[float, float, float, float],
-    keep: npt.NDArray[np.int64],
+def _straighten(  # noqa: PLR0917 (a numba kernel)
+    xs: F64, ys: F64, first: int, lookahead: int, lm: LegMap, keep: npt.NDArray[np.int64]
 ) -> int:
-    """The walk of the module doc over the points (xs, ys) (grid frame; point 0 the start): the
-    indices of the points kept after it, into `keep`; returns how many."""
+    """The walk of the module doc over the points (xs, ys) (grid frame; point 0 the start) on the
+    map `lm`: the indices of the points kept after it, into `keep`; returns how many."""
+    band = lm[15][2]  # the cost band's edge, where clearances stop
     n = xs.shape[0] - 1  # legs of the path as planned
     piece_clear = np.empty(n)
     piece_cost = np.empty(n)
     for i in range(n):
-        piece_clear[i], piece_cost[i] = _leg(
-            xs[i], ys[i], xs[i + 1], ys[i + 1], blocked, near, x0, y0, x1, y1, mask, margin, squares,
-            continuations, near_continuations, resolution, off_r, off_c, off_d, terms, -1.0, np.inf,
-        )  # fmt: skip
+        piece_clear[i], piece_cost[i] = _leg(xs[i], ys[i], xs[i + 1], ys[i + 1], lm, -1.0, np.inf)
     m = 0
     for i in range(1, first + 1):
         keep[m] = i
@@ -158,15 +125,11 @@ def _straighten(  # noqa: PLR0917 (a numba kernel: positional arrays)
         for j in range(anchor + 2, min(n, anchor + lookahead) + 1):
             worst = min(worst, piece_clear[j - 1])
             spent += piece_cost[j - 1]
-            if worst >= terms[2]:
+            if worst >= band:
                 continue  # clear of the cost band all the way: pruning has judged these legs
-            clear, cost = _leg(
-                xs[anchor], ys[anchor], xs[j], ys[j], blocked, near, x0, y0, x1, y1, mask, margin, squares,
-                continuations, near_continuations, resolution, off_r, off_c, off_d, terms,
-                worst - 1e-9, spent + 1e-9,
-            )  # fmt: skip
-            # Clearances stop at the cost band; not the first failure ends the search: through a
-            # zigzag the leg over one waypoint may pass nearer a jamb than the one over two.
+            clear, cost = _leg(xs[anchor], ys[anchor], xs[j], ys[j], lm, worst - 1e-9, spent + 1e-9)
+            # Not the first failure ends the search: through a zigzag the leg over one waypoint may
+            # pass nearer a jamb than the one over two.
             if clear >= worst - 1e-9 and cost <= spent + 1e-9:
                 reach = j
         keep[m] = reach
@@ -208,11 +171,11 @@ def straighten(
     ox, oy = grid.origin_x, grid.origin_y
     points = np.array([start, *waypoints], dtype=np.float64)
     keep = np.empty(n, dtype=np.int64)
-    m = _straighten(
-        points[:, 0] - ox, points[:, 1] - oy, first, LOOKAHEAD, raw, near,
-        s.x0 - ox, s.y0 - oy, s.x1 - ox, s.y1 - oy, s.mask, s.margin, surfaces is None, cont, near_cont,
-        grid.resolution, *off, cost_terms(config, robot), keep,
+    lm = (
+        raw, near, s.x0 - ox, s.y0 - oy, s.x1 - ox, s.y1 - oy, s.mask, s.margin, surfaces is None, cont,
+        near_cont, grid.resolution, *off, cost_terms(config, robot),
     )  # fmt: skip
+    m = _straighten(points[:, 0] - ox, points[:, 1] - oy, first, LOOKAHEAD, lm, keep)
     return [int(k) - 1 for k in keep[:m]]
 
 
