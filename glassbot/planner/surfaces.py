@@ -29,12 +29,12 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from glassbot.mapper.glass_aware import Segment
 from glassbot.mapper.grid import GridSpec
 from glassbot.mapper.mirror import SUB
 
 F64 = npt.NDArray[np.float64]
 U16 = npt.NDArray[np.uint16]
-Segment = tuple[tuple[float, float], tuple[float, float]]
 
 # A found pane is known to about this across: the line's fit and the glass's thickness.
 PANE_RADIUS_M = 0.02
