@@ -39,7 +39,6 @@ from glassbot.mapper import mapset, mirror
 from glassbot.mapping_pipeline import MapPipeline
 from glassbot.mapsnapshot import MapSnapshot
 from glassbot.mission import FailReason, Mission, MissionState
-from glassbot.planner import straighten
 from glassbot.planner.surfaces import CellSurfaces
 from glassbot.replanning import ObstacleAge, Outcome, PlanRetry, RefusedWay, goal_clearance, is_final
 from glassbot.sdnotify import Heartbeat, Notifier, keep_alive
@@ -83,7 +82,6 @@ def warm_up(cfg: Config) -> None:
             surfaces=surfaces,
         )  # fmt: skip
         p.blocked_by(classes, begin=0)
-    straighten.compile_kernel()  # the plans above may have had no leg to straighten
     ObstacleAge(grid.shape).update(planner.blocked_cells(classes, cfg.planner), 0.0)
 
 

@@ -15,14 +15,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from glassbot import safety
-from glassbot.config import Config, FollowerConfig, PlannerConfig, RobotConfig, SafetyConfig
+from glassbot.config import Config, PlannerConfig, RobotConfig
 from glassbot.mapper.geometry import sensor_pose
 from glassbot.mapper.grid import CellClass, GridSpec
 from glassbot.mapper.mapset import load_map, save_map
 from glassbot.mapper.mirror import sub_bit
 from glassbot.mapping_pipeline import MapPipeline
-from glassbot.planner import LETHAL, Plan, Unreachable, plan
+from glassbot.planner import LETHAL, Unreachable, plan
 from glassbot.planner import surfaces as sf
 from glassbot.planner.costs import inflation_costs, surface_costs_padded
 from glassbot.planner.surfaces import CellSurfaces
@@ -41,14 +40,14 @@ def rotated(x: float, y: float, angle_deg: float) -> list[float]:
     return [x * math.cos(a) - y * math.sin(a), x * math.sin(a) + y * math.cos(a)]
 
 
-def door_world(angle_deg: float, door_m: float = DOOR) -> World:
-    """A 10 cm wall across a 6 m × 6 m room, at `angle_deg` to the grid, with a door (0.80 m) between
+def door_world(angle_deg: float) -> World:
+    """A 10 cm wall across a 6 m × 6 m room, at `angle_deg` to the grid, with a 0.80 m door between
     two 5 cm jambs; the start and the goal 1.2 m either side of the door."""
 
     def pt(x: float, y: float) -> list[float]:
         return rotated(x, y, angle_deg)
 
-    half = door_m / 2.0
+    half = DOOR / 2.0
     jamb = 0.05
     room = [pt(-3.0, -3.0), pt(3.0, -3.0), pt(3.0, 3.0), pt(-3.0, 3.0)]
     end = half + jamb
@@ -141,51 +140,6 @@ def test_a_door_at_45_degrees_to_the_grid_passes_where_the_obstacles_positions_a
         assert not touches(w, start, p.waypoints), f"offset {shift:.3f}: the robot touches a jamb"
         assert not p.blocked_by(classes), "a path through the door is its own obstacle"
     assert refused > 0, "the squares alone should close a 45° door at some offsets (docs/planner.md)"
-
-
-def box_holds(
-    classes: np.ndarray, grid: GridSpec, surfaces: CellSurfaces, start: tuple[float, float], p: Plan
-) -> int:
-    """On how many of the plan's legs the stopping box would hold the robot on this map, driven
-    straight from waypoint to waypoint facing its way, slowing as the follower does near each."""
-    fc, held = FollowerConfig(), 0
-    for (x0, y0), (x1, y1) in zip([start, *p.waypoints[:-1]], p.waypoints, strict=True):
-        heading, length = math.atan2(y1 - y0, x1 - x0), math.hypot(x1 - x0, y1 - y0)
-        for t in np.arange(0.0, length, 0.02):
-            pose = Pose2D(x0 + t * math.cos(heading), y0 + t * math.sin(heading), heading)
-            v = max(0.05, fc.max_v_m_s * min(1.0, (length - t) / fc.slow_radius_m))
-            if safety.mapped_obstacle_ahead(
-                SafetyConfig(), classes, grid, pose, v, robot=ROBOT, reach=length - t,
-                surfaces=lambda cells: surfaces,
-            ):  # fmt: skip
-                held += 1
-                break
-    return held
-
-
-def test_a_tight_door_askew_to_the_grid_is_crossed_on_legs_that_touch_no_jamb_and_the_box_lets_pass() -> None:
-    # 0.65 m: 13.5 cm either side of a P3-DX. The grid path through it steps between cell centres,
-    # none of which lies on the door's middle line when the door is askew; before the waypoints
-    # were straightened (glassbot/planner/straighten.py) the legs zigzagged through it, so that the
-    # footprint driven along them touched a jamb in 7 of these 30 cases and the box held the robot
-    # on a leg in 12 (glass_room, seed 1: held before the room's only door until it was refused).
-    planned = 0
-    for angle in (0.0, 15.0, 30.0, 45.0, 60.0):
-        w = door_world(angle, door_m=0.65)
-        start, goal = (w.start.x, w.start.y), (w.goals["beyond"].x, w.goals["beyond"].y)
-        for shift in np.arange(0.0, 0.15, 0.025):
-            grid = grid_over(w, float(shift))
-            classes, surfaces = mapped(w, grid)
-            try:
-                p = plan(classes, start, goal, grid=grid, config=COST, surfaces=surfaces)
-            except Unreachable:
-                continue  # at this offset no cell centre in the door keeps the inscribed radius
-            planned += 1
-            where = f"{angle:.0f}°, offset {shift:.3f}"
-            assert p.length_m < 3.0, f"{where}: round the wall instead of through the door"
-            assert not touches(w, start, p.waypoints), f"{where}: the robot touches a jamb"
-            assert box_holds(classes, grid, surfaces, start, p) == 0, f"{where}: the box holds the robot"
-    assert planned >= 15
 
 
 @pytest.mark.parametrize("angle", [0.0, 30.0])

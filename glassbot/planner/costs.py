@@ -191,7 +191,7 @@ def _segment_distance(px: float, py: float, x0: float, y0: float, x1: float, y1:
 
 
 @njit
-def box_distance(px: float, py: float, x0: float, y0: float, size: float) -> float:
+def _box_distance(px: float, py: float, x0: float, y0: float, size: float) -> float:
     """From (px, py) to the square [x0, x0 + size] × [y0, y0 + size] (0 inside)."""
     dx = max(x0 - px, 0.0, px - x0 - size)
     dy = max(y0 - py, 0.0, py - y0 - size)
@@ -199,7 +199,7 @@ def box_distance(px: float, py: float, x0: float, y0: float, size: float) -> flo
 
 
 @njit
-def cell_distance(  # noqa: PLR0917 (a numba helper)
+def _cell_distance(  # noqa: PLR0917 (a numba helper)
     qx: float,
     qy: float,
     k: int,
@@ -221,19 +221,19 @@ def cell_distance(  # noqa: PLR0917 (a numba helper)
         return _segment_distance(qx, qy, x0[k], y0[k], x1[k], y1[k]) - pane_radius - margin
     m = int(mask[k])
     if m == 0:
-        return box_distance(qx, qy, bx, by, resolution)
+        return _box_distance(qx, qy, bx, by, resolution)
     size = resolution / sub
     best = np.inf
     for bit in range(sub * sub):
         if m >> bit & 1:
             sy = bit // sub
             sx = bit - sy * sub
-            best = min(best, box_distance(qx, qy, bx + sx * size, by + sy * size, size))
+            best = min(best, _box_distance(qx, qy, bx + sx * size, by + sy * size, size))
     return best - margin
 
 
 @njit
-def nearest_obstacle(  # noqa: PLR0917 (a numba helper)
+def _nearest_obstacle(  # noqa: PLR0917 (a numba helper)
     qx: float,
     qy: float,
     r: int,
@@ -268,9 +268,9 @@ def nearest_obstacle(  # noqa: PLR0917 (a numba helper)
         if rr < 0 or rr >= h or cc < 0 or cc >= w or not blocked[rr, cc]:
             continue
         if squares:
-            d = box_distance(qx, qy, cc * resolution, rr * resolution, resolution)
+            d = _box_distance(qx, qy, cc * resolution, rr * resolution, resolution)
         else:
-            d = cell_distance(
+            d = _cell_distance(
                 qx, qy, rr * w + cc, cc * resolution, rr * resolution, x0, y0, x1, y1, mask, margin,
                 PANE_RADIUS_M, SUB, resolution,
             )  # fmt: skip
@@ -318,7 +318,7 @@ def _surface_costs(  # noqa: PLR0917 (a numba kernel: positional arrays)
                 continue
             qx = (c + 0.5) * resolution
             qy = (r + 0.5) * resolution
-            best = nearest_obstacle(
+            best = _nearest_obstacle(
                 qx, qy, r, c, raw, x0, y0, x1, y1, mask, margin, False, resolution, off_r, off_c, off_d,
                 slack, np.inf,
             )  # fmt: skip
@@ -326,7 +326,7 @@ def _surface_costs(  # noqa: PLR0917 (a numba kernel: positional arrays)
 
 
 @functools.lru_cache(maxsize=8)
-def offsets(big_r: int, resolution: float) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], F64]:
+def _offsets(big_r: int, resolution: float) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], F64]:
     """The cell offsets within `big_r`, nearest first, and their centre distances (m)."""
     dr, dc = np.mgrid[-big_r : big_r + 1, -big_r : big_r + 1]
     d = np.hypot(dr, dc).ravel() * resolution
@@ -361,7 +361,7 @@ def surface_costs_padded(
     out[[0, -1], :] = BLOCKED
     out[:, [0, -1]] = BLOCKED
     ox, oy = origin
-    off_r, off_c, off_d = offsets(big_r, resolution)
+    off_r, off_c, off_d = _offsets(big_r, resolution)
     _surface_costs(
         raw, surfaces.x0 - ox, surfaces.y0 - oy, surfaces.x1 - ox, surfaces.y1 - oy, surfaces.mask,
         surfaces.margin, resolution, off_r, off_c, off_d,

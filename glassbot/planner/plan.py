@@ -6,8 +6,7 @@ Two modes (``planner.mode``, docs/planner.md):
   (`glassbot.planner.costs`: lethal within the inscribed radius, a decaying cost beyond) → least
   costs from the goal (`glassbot.planner.dijkstra`) → descent from the start → pruning that cuts no
   corner into dearer cells, keeping every doorway (pinch) → waypoints moved to the middle of their
-  openings (`glassbot.planner.centre`) → those a straight leg past them keeps as clear dropped, where
-  a doorway askew to the grid made them zigzag (`glassbot.planner.straighten`).
+  openings (`glassbot.planner.centre`).
 - ``paper``: policy → inflation by the circumscribed radius + margin → the wavefront of Algorithm 3
   from the goal → descent from the start (Figure 10b) → pruning to the waypoints motion needs
   (Figure 10c).
@@ -27,8 +26,8 @@ Policies (from `PlannerConfig`, see docs/planner.md):
   else `StartBlocked`;
 - no path: `Unreachable`.
 
-Waypoints are cell centres (in the cost mode moved across the path to the middle of the opening,
-and straightened), except the last, which is the exact goal; the start is not among them (the robot is there).
+Waypoints are cell centres (in the cost mode moved across the path to the middle of the opening),
+except the last, which is the exact goal; the start is not among them (the robot is there).
 ``length_m`` is the length of the polyline start → waypoints.
 """
 
@@ -52,7 +51,6 @@ from glassbot.planner.inflate import disk_offsets, inflate_padded, inflation_rad
 from glassbot.planner.layout import BoolGrid, CostGrid, interior, padded_blocked
 from glassbot.planner.policy import blocked_cells, blocking_table, why_blocked
 from glassbot.planner.prune import prune_indices, prune_padded
-from glassbot.planner.straighten import straighten
 from glassbot.planner.surfaces import CellSurfaces
 from glassbot.planner.watch import first_blocked_cell
 from glassbot.planner.wavefront import wavefront_padded
@@ -69,9 +67,7 @@ class Plan:
     goal: Point
     path: CellPath  # (N, 2) int32 rows, cols: every cell from the start cell to the goal cell
     escape_cells: int  # leading cells of `path` the robot's centre may not be in (a start escape); usually 0
-    # (M, 2) the pruned path, start cell and goal cell included; the cost mode's `waypoints` are its
-    # centres, moved to the middle of their openings and straightened (glassbot.planner.straighten)
-    waypoint_cells: CellPath
+    waypoint_cells: CellPath  # (M, 2) the pruned path, start cell and goal cell included
     waypoints: tuple[Point, ...]  # metres; the start excluded, the last one the exact goal
     length_m: float  # start → waypoints
     costs: CostGrid  # (H, W) cost to the goal (paper: steps, cost mode: summed step costs), -1: none
@@ -354,21 +350,14 @@ def plan(
         waypoint_cells = np.concatenate((esc_pruned[:-1], pruned))
         shift = np.concatenate((np.zeros((esc_pruned.shape[0] - 1, 2)), shift))
         escape_cells = escape.shape[0] - 1
-        escape_waypoints = esc_pruned.shape[0] - 1  # to the descent's start, which ends the escape
     else:
-        path, waypoint_cells, escape_cells, escape_waypoints = main, pruned, 0, 0
+        path, waypoint_cells, escape_cells = main, pruned, 0
 
     if waypoint_cells.shape[0] > 1:
         waypoints = _centres(g, waypoint_cells[1:] + shift[1:])
     else:
         waypoints = [goal_xy]
     waypoints[-1] = goal_xy  # the exact goal, not its cell's centre
-    if cfg.mode == "cost" and waypoint_cells.shape[0] == len(waypoints) + 1:
-        straight = straighten(
-            start_xy, waypoints, first=escape_waypoints, blocked=raw, surfaces=surfaces, grid=g,
-            config=cfg, robot=bot,
-        )  # fmt: skip
-        waypoints = [waypoints[k] for k in straight]
     length = 0.0
     px, py = start_xy
     for x, y in waypoints:
