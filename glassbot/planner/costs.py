@@ -233,52 +233,6 @@ def _cell_distance(  # noqa: PLR0917 (a numba helper)
 
 
 @njit
-def _nearest_obstacle(  # noqa: PLR0917 (a numba helper)
-    qx: float,
-    qy: float,
-    r: int,
-    c: int,
-    blocked: npt.NDArray[np.bool_],
-    x0: npt.NDArray[np.float64],
-    y0: npt.NDArray[np.float64],
-    x1: npt.NDArray[np.float64],
-    y1: npt.NDArray[np.float64],
-    mask: npt.NDArray[np.uint16],
-    margin: float,
-    squares: bool,
-    resolution: float,
-    off_r: npt.NDArray[np.int64],
-    off_c: npt.NDArray[np.int64],
-    off_d: npt.NDArray[np.float64],
-    slack: float,
-    cap: float,
-) -> float:
-    """How near (qx, qy), in cell (r, c), the nearest obstacle of `blocked` may be (grid frame), at
-    most `cap`: where its surface says, or anywhere in its square (`squares`, or a cell whose
-    surface is unknown). The blocked cells round it are visited nearest first (`off_*`, sorted by
-    centre distance) until none can be nearer than the nearest found: `slack` nearer than its
-    centre distance (half a diagonal and the margins from a cell's centre)."""
-    h, w = blocked.shape
-    best = cap
-    for i in range(off_d.shape[0]):
-        if off_d[i] - slack >= best:
-            break
-        rr = r + off_r[i]
-        cc = c + off_c[i]
-        if rr < 0 or rr >= h or cc < 0 or cc >= w or not blocked[rr, cc]:
-            continue
-        if squares:
-            d = _box_distance(qx, qy, cc * resolution, rr * resolution, resolution)
-        else:
-            d = _cell_distance(
-                qx, qy, rr * w + cc, cc * resolution, rr * resolution, x0, y0, x1, y1, mask, margin,
-                PANE_RADIUS_M, SUB, resolution,
-            )  # fmt: skip
-        best = min(best, d)
-    return best
-
-
-@njit
 def _surface_costs(  # noqa: PLR0917 (a numba kernel: positional arrays)
     raw: npt.NDArray[np.bool_],
     x0: npt.NDArray[np.float64],
@@ -287,6 +241,8 @@ def _surface_costs(  # noqa: PLR0917 (a numba kernel: positional arrays)
     y1: npt.NDArray[np.float64],
     mask: npt.NDArray[np.uint16],
     margin: float,
+    pane_radius: float,
+    sub: int,
     resolution: float,
     off_r: npt.NDArray[np.int64],
     off_c: npt.NDArray[np.int64],
@@ -306,7 +262,7 @@ def _surface_costs(  # noqa: PLR0917 (a numba kernel: positional arrays)
     until none can be nearer than the nearest found: half a diagonal and the margins nearer than
     its centre."""
     h, w = raw.shape
-    slack = resolution * math.sqrt(2.0) / 2.0 + PANE_RADIUS_M + margin
+    slack = resolution * math.sqrt(2.0) / 2.0 + pane_radius + margin
     for r in range(h):
         dst = out[r + 1]
         for c in range(w):
@@ -318,10 +274,19 @@ def _surface_costs(  # noqa: PLR0917 (a numba kernel: positional arrays)
                 continue
             qx = (c + 0.5) * resolution
             qy = (r + 0.5) * resolution
-            best = _nearest_obstacle(
-                qx, qy, r, c, raw, x0, y0, x1, y1, mask, margin, False, resolution, off_r, off_c, off_d,
-                slack, np.inf,
-            )  # fmt: skip
+            best = np.inf
+            for i in range(off_d.shape[0]):
+                if off_d[i] - slack >= best:
+                    break
+                rr = r + off_r[i]
+                cc = c + off_c[i]
+                if rr < 0 or rr >= h or cc < 0 or cc >= w or not raw[rr, cc]:
+                    continue
+                d = _cell_distance(
+                    qx, qy, rr * w + cc, cc * resolution, rr * resolution, x0, y0, x1, y1, mask, margin,
+                    pane_radius, sub, resolution,
+                )  # fmt: skip
+                best = min(best, d)
             dst[c + 1] = cost_of(best, lethal_d, inscribed, inflation, scaling)
 
 
@@ -364,7 +329,7 @@ def surface_costs_padded(
     off_r, off_c, off_d = _offsets(big_r, resolution)
     _surface_costs(
         raw, surfaces.x0 - ox, surfaces.y0 - oy, surfaces.x1 - ox, surfaces.y1 - oy, surfaces.mask,
-        surfaces.margin, resolution, off_r, off_c, off_d,
+        surfaces.margin, PANE_RADIUS_M, SUB, resolution, off_r, off_c, off_d,
         *cost_terms(config, robot), squares, out,
     )  # fmt: skip
     if surfaces.continuations is not None:
