@@ -412,11 +412,30 @@ def _sip_at(x_units: int, y_units: int, th_units: int, **kw: object) -> arcos.Si
     return _sip(xpos=x_units & 0xFFFF, ypos=y_units & 0xFFFF, thpos=((th_units + 2048) % 4096) - 2048, **kw)
 
 
-def test_the_first_sip_sets_the_reference_only() -> None:
+def test_the_first_sip_reads_the_origin_whatever_the_firmware_counted_before() -> None:
     odo = arcos.OdometryIntegrator.for_subclass("p3dx-sh")
     assert odo.update(_sip_at(12345, -2222, 1000)) == Pose2D(0.0, 0.0, 0.0)
-    pose = odo.update(_sip_at(12345 + 500, -2222 - 100, 1000 + 1024))
-    assert (pose.x, pose.y, pose.theta) == pytest.approx((0.5, -0.1, math.pi / 2))
+    pose = odo.update(_sip_at(12345, -2222, 1000 + 1024))  # a quarter turn on the spot
+    assert (pose.x, pose.y, pose.theta) == pytest.approx((0.0, 0.0, math.pi / 2))
+
+
+def test_a_robot_whose_firmware_faces_sideways_at_connect_reads_straight_ahead_as_straight_ahead() -> None:
+    # A P3-DX counts its odometry from power-on: a client that restarts (the daemon after a crash)
+    # connects to a robot facing +y in the firmware's frame. Half a metre ahead is +y there.
+    odo = arcos.OdometryIntegrator.for_subclass("p3dx-sh")
+    odo.update(_sip_at(3000, 4000, 1024))
+    pose = odo.update(_sip_at(3000, 4500, 1024))
+    assert (pose.x, pose.y, pose.theta) == pytest.approx((0.5, 0.0, 0.0), abs=1e-9)
+    pose = odo.update(_sip_at(3000 - 300, 4500, 2048))  # turned left, then 0.3 m on (firmware -x)
+    assert (pose.x, pose.y, pose.theta) == pytest.approx((0.5, 0.3, math.pi / 2), abs=1e-9)
+
+
+def test_a_reset_before_the_first_sip_is_where_the_first_sip_reads() -> None:
+    odo = arcos.OdometryIntegrator.for_subclass("p3dx-sh")
+    odo.reset(Pose2D(2.0, 3.0, math.pi / 2))
+    assert odo.update(_sip_at(500, 500, -1024)) == Pose2D(2.0, 3.0, math.pi / 2)
+    pose = odo.update(_sip_at(500, 500 - 1000, -1024))  # 1 m ahead: firmware -y, host +y
+    assert (pose.x, pose.y, pose.theta) == pytest.approx((2.0, 4.0, math.pi / 2), abs=1e-9)
 
 
 @pytest.mark.parametrize(("subclass", "mm_per_unit"), [("p3dx", 0.485), ("p3dx-sh", 1.0), ("P3DX-SH", 1.0)])

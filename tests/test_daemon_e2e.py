@@ -367,11 +367,15 @@ async def test_a_pane_first_seen_closer_than_dmin_is_driven_round_and_a_restart_
         )
         believed = pose_in_world(r)
         assert believed.distance_to(r.sim.robot.true_pose) < 0.1
+        relocalised = d.localizer.correction
         assert d.mission is not None
         second = await asyncio.wait_for(follow_mission(d, d.mission.id), MISSION_TIMEOUT_S + 30)
         assert second["mission"]["state"] == "succeeded", second["mission"]
         assert r.sim.collisions == 0
         assert r.sim.robot.true_pose.distance_to(Pose2D(0.7, 2.1)) < 0.35
+        # The base's odometry ran on from the first daemon's session (heading and all): read from
+        # where the robot stood along its own heading, it needed no more than small corrections.
+        assert d.localizer.correction.distance_to(relocalised) < 0.1
 
 
 def pose_in_world(r: Rig) -> Pose2D:

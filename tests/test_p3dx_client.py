@@ -21,7 +21,7 @@ from glassbot.errors import DeviceError, DeviceLost, DeviceTimeout
 from glassbot.sim.clock import SimClock
 from glassbot.sim.p3dx_emulator import P3dxEmulator, State
 from glassbot.sim.robot import SimRobot
-from glassbot.types import Odometry
+from glassbot.types import Odometry, Pose2D
 from tests.fakes.poll import eventually
 from tests.fakes.pty_faults import abandon_open_session
 
@@ -72,6 +72,25 @@ async def test_set_velocity_drives_and_odometry_follows(emu: P3dxEmulator, port:
         truth = emu.robot.odom_pose
         assert odo.pose.x == pytest.approx(truth.x, abs=0.05) and odo.pose.x > 0.1
         assert emu.firmware.commands[Command.VEL] >= 1 and emu.firmware.commands[Command.RVEL] >= 1
+
+
+async def test_a_robot_whose_odometry_ran_on_reads_from_where_it_stands_along_its_own_heading(
+    emu: P3dxEmulator, port: Path
+) -> None:
+    # The firmware counts from power-on, not from our connect: here it says (4, -2) facing 90°, as
+    # after an earlier client drove it. Driving straight ahead must read straight ahead.
+    emu.robot.reset_odometry(Pose2D(4.0, -2.0, math.pi / 2))
+    async with asyncio.timeout(10.0), P3dx(str(port)) as base:
+        (first,) = await _odometry(base, 1)
+        assert first.pose == Pose2D(0.0, 0.0, 0.0)
+        async for odo in base.odometry():
+            await base.set_velocity(0.3, 0.0)
+            if math.hypot(odo.pose.x, odo.pose.y) > 0.3:
+                break
+        await base.stop()
+        assert odo.pose.y == pytest.approx(0.0, abs=0.01) and odo.pose.theta == pytest.approx(0.0, abs=0.01)
+        moved = emu.robot.odom_pose
+        assert odo.pose.x == pytest.approx(moved.y + 2.0, abs=0.05)  # the firmware's +y
 
 
 async def test_odometry_is_stamped_when_the_robot_sampled_it_not_when_its_last_byte_came(

@@ -786,7 +786,11 @@ def params_for(subclass: str) -> RobotParams:
 class OdometryIntegrator:
     """Pose from successive SIPs: unwraps the 15-bit XPOS/YPOS counters and the heading.
 
-    The first SIP only sets the reference; each later one adds the change since the previous SIP.
+    The first SIP reads as the origin (or as the pose a `reset()` before it gave); each later one
+    adds the change since the previous SIP. The counted XPOS/YPOS changes are along the firmware's
+    axes, so the heading counts from the firmware's own and the host frame turns both together: a
+    robot that connects facing 90° in its firmware's frame (its odometry runs on while powered, past
+    a client's restart) and drives straight ahead reads straight ahead, not sideways.
     A change is unwrapped to the nearest representative modulo 2**15 (±16384 units, ±7.9 m on a
     p3dx, ±16 m on a p3dx-sh per SIP), so fast motion is kept, not discarded as p2os does. The counts
     are summed as integers, so long runs do not drift. `reset()` re-zeroes the pose on the host side:
@@ -794,7 +798,7 @@ class OdometryIntegrator:
     motion.
     """
 
-    __slots__ = ("_frame", "_last", "_th_units", "_x_units", "_y_units", "params")
+    __slots__ = ("_first", "_frame", "_last", "_th_units", "_x_units", "_y_units", "params")
 
     def __init__(self, params: RobotParams) -> None:
         self.params = params
@@ -802,7 +806,8 @@ class OdometryIntegrator:
         self._x_units = 0
         self._y_units = 0
         self._th_units = 0
-        self._frame = Pose2D()  # the host frame's origin in the firmware's accumulated frame, inverted
+        self._frame = Pose2D()  # the firmware's accumulated frame in the host frame
+        self._first = Pose2D()  # what the first SIP reads
 
     @classmethod
     def for_subclass(cls, subclass: str) -> OdometryIntegrator:
@@ -826,22 +831,30 @@ class OdometryIntegrator:
 
     def update(self, sip: Sip) -> Pose2D:
         x, y, th = sip.xpos & 0x7FFF, sip.ypos & 0x7FFF, sip.thpos
-        if self._last is not None:
-            lx, ly, lth = self._last
-            self._x_units += ((x - lx + 0x4000) & 0x7FFF) - 0x4000
-            self._y_units += ((y - ly + 0x4000) & 0x7FFF) - 0x4000
-            self._th_units += ((th - lth + 2048) % 4096) - 2048
+        if self._last is None:
+            self._th_units = th  # the firmware's heading, whose axes the counted changes are along
+            self._last = (x, y, th)
+            self._set_frame(self._first)
+            return self.pose
+        lx, ly, lth = self._last
+        self._x_units += ((x - lx + 0x4000) & 0x7FFF) - 0x4000
+        self._y_units += ((y - ly + 0x4000) & 0x7FFF) - 0x4000
+        self._th_units += ((th - lth + 2048) % 4096) - 2048
         self._last = (x, y, th)
         return self.pose
 
     def reset(self, pose: Pose2D | None = None) -> None:
-        """From now on the current position reads `pose` (default the origin)."""
+        """From now on the current position reads `pose` (default the origin); before the first SIP,
+        the first SIP's does."""
         target = pose if pose is not None else Pose2D()
-        raw = self._raw_pose()
-        # frame ⊕ raw = target  ⇒  frame = target ⊕ raw⁻¹
-        c, s = math.cos(raw.theta), math.sin(raw.theta)
-        inverse = Pose2D(-(c * raw.x + s * raw.y), s * raw.x - c * raw.y, -raw.theta)
-        self._frame = target.compose(inverse)
+        if self._last is None:
+            self._first = target
+        else:
+            self._set_frame(target)
+
+    def _set_frame(self, target: Pose2D) -> None:
+        """The host frame in which the current raw pose reads `target`: frame ⊕ raw = target."""
+        self._frame = target.compose(self._raw_pose().inverse())
 
     def velocities(self, sip: Sip) -> tuple[float, float]:
         """(v m/s, ω rad/s) of a SIP: ROTVEL when the firmware sends it, else from the wheel speeds."""
