@@ -36,6 +36,7 @@ from glassbot.follower import Follower
 from glassbot.links import DeviceLink
 from glassbot.localization import PoseEstimator
 from glassbot.mapper import mapset, mirror
+from glassbot.mapper.geometry import supercover
 from glassbot.mapping_pipeline import MapPipeline
 from glassbot.mapsnapshot import MapSnapshot
 from glassbot.mission import FailReason, Mission, MissionState
@@ -76,6 +77,7 @@ def warm_up(cfg: Config) -> None:
     loc.warm_up(scan, classes)  # the wide and the global searches
     mapper.NearRangeObstacles(grid, cfg.mapper.d_min_m, 1).update(scan, Pose2D(0.0, 0.0, 0.0))  # its kernels
     m.layers()  # what a map save snapshots (the paper mapper's classes among them)
+    supercover(0, 0, 1, 1, 2, 2, np.empty(8, dtype=np.int64))  # called from Python too (continuations)
     for surfaces in (None, CellSurfaces.unknown(grid.width * grid.height)):
         p = planner.plan(
             classes, (0.0, 0.0), (-1.0, 0.5), grid=grid, config=cfg.planner, robot=cfg.robot,

@@ -1068,6 +1068,7 @@ def compile_kernels() -> None:
         np.zeros(w * h, dtype=np.uint64),
     )  # fmt: skip
     vote_mode(np.zeros((4, 2)), 0.1, 0.1, 0.1, 0.1, np.linspace(-0.1, 0.1, 3), np.linspace(0.0, 0.2, 3))
+    cell_at(0.1, 0.1, *grid)  # called from Python too (a door's continuation): a signature of its own
     line_segments(
         np.zeros((N_VERDICTS, 20), np.float32), np.zeros(20, np.int8), False, 0.0, 1.0, 0.3, -1.0, i32, 1,
         *grid, 6.0, 0.5, 4, 60.0, 4.0, 2, 2, np.zeros((20, 2)),
