@@ -27,12 +27,12 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from glassbot import control, goals, log, mapper, planner, safety, viz
+from glassbot import control, goals, log, mapper, planner, safety, turning, viz
 from glassbot.backoff import Backoff
 from glassbot.config import Config
 from glassbot.drivers.aria_p3dx import P3dx
 from glassbot.drivers.sick_lms100 import Lms100
-from glassbot.follower import Follower
+from glassbot.follower import Follower, Room
 from glassbot.links import DeviceLink
 from glassbot.localization import PoseEstimator
 from glassbot.mapper import mapset, mirror
@@ -111,6 +111,7 @@ class Daemon:
         self.plan: planner.Plan | None = None
         self.obstacle_age = ObstacleAge(self.grid.shape)  # how long each cell has been blocked
         self._retry = PlanRetry(dc.plan_retry_s)  # the mission's wait for a plan
+        self._no_room_since: float | None = None  # a turn due with no room either way, since
         self._refusal = RefusedWay(self.grid.width * self.grid.height, REFUSE_WAY_AFTER_S)
         # While it waits, the point nearest the goal the robot drives to (planner.approach_point).
         self._approach: tuple[float, float] | None = None
@@ -269,7 +270,8 @@ class Daemon:
                 reason = safety.FAULT_REASONS[hold]
                 await self._end(MissionState.FAILED, reason, f"the base reports a {reason}")
                 return
-        cmd = self.follower.command(pose, dt)
+        room = self._room_to_turn(scan, pose)
+        cmd = self.follower.command(pose, dt, room)
         if self._approach is None:
             mission.distance_left_m = self.follower.distance_left(pose)
         if cmd.arrived:
@@ -281,19 +283,29 @@ class Daemon:
                 return
             await self._end(MissionState.SUCCEEDED)
             return
-        if hold is None and cmd.v > 0:
+        if hold is None and cmd.v > 0 and not cmd.creeping:  # a creep has its own check: turning.py
             ahead = self._obstacle_ahead(scan, pose, cmd.v)
             if ahead is not None:
-                # Turning in place moves no part of the footprint forward: face the waypoint (the box
-                # turns with the robot, off a jamb beside the way it is to take).
+                # Face the waypoint, as far as the corners have room to (the box turns with the
+                # robot, off a jamb beside the way it is to take).
                 self.follower.stop_forward()
-                turn = self.follower.turn_in_place(pose, dt)
+                turn = self.follower.turn_in_place(pose, dt, room)
                 self._replan_now = True  # look for a way around from here
                 if ahead != self.hold:
                     _log.warning("obstacle ahead: not driving forward", reason=str(ahead))
                 self._refuse_if_held(now, pose, cmd.v)
-                await self._command(0.0, turn.omega, hold=ahead)
+                if not (turn.creeping or turn.held):
+                    await self._command(0.0, turn.omega, hold=ahead)
+                    return
+                cmd = turn
+        if cmd.held and hold is None:
+            hold = safety.Hold.NO_ROOM_TO_TURN
+            given_up = self._no_room(now, pose)
+            if given_up is not None:
+                await self._end(MissionState.FAILED, FailReason.UNREACHABLE, given_up)
                 return
+        elif not cmd.held:
+            self._no_room_since = None
         self._refusal.released()
         if hold is not None:
             self.follower.reset_motion()
@@ -434,9 +446,17 @@ class Daemon:
 
     def _surfaces_of(self, cells: npt.NDArray[np.int64]) -> CellSurfaces | None:
         """`_surfaces` of some cells (flat indices), as the safety box asks for them."""
-        blocked = np.zeros(self.grid.shape, dtype=np.bool_)
-        blocked.reshape(-1)[cells] = True
-        return self._surfaces(blocked)
+        return self._surfaces(self._only(cells))
+
+    def _echoes_of(self, cells: npt.NDArray[np.int64]) -> CellSurfaces | None:
+        """Where the echoes of some obstacle cells (flat indices) fell, and the found panes in them."""
+        return self.pipeline.surfaces(self._only(cells), 0.0, every_echo=True)
+
+    def _only(self, cells: npt.NDArray[np.int64]) -> npt.NDArray[np.bool_]:
+        """A grid mask of `cells` (flat indices)."""
+        mask = np.zeros(self.grid.shape, dtype=np.bool_)
+        mask.reshape(-1)[cells] = True
+        return mask
 
     def _follow(self, new: planner.Plan) -> None:
         """Drive the current mission along `new`."""
@@ -500,6 +520,36 @@ class Daemon:
             sc, self.classes, self.grid, pose, v, robot=robot, reach=reach, surfaces=self._surfaces_of
         ):
             return safety.Hold.MAPPED_OBSTACLE_AHEAD
+        return None
+
+    def _room_to_turn(self, scan: LaserScan, pose: Pose2D) -> Room:
+        """Which way a turn in place here has room to go: the scan's echoes and the map's obstacles
+        near the robot (turning.py), gathered only when the follower asks."""
+        robot = self.cfg.robot
+
+        def room(target: tuple[float, float], going: turning.Choice | None) -> turning.Choice:
+            near = turning.near_robot(
+                scan,
+                pose,
+                mount=self.cfg.lidar.mount,
+                classes=self.classes,
+                grid=self.grid,
+                robot=robot,
+                surfaces=self._echoes_of,
+            )
+            return turning.choose(near, target, robot, going)
+
+        return room
+
+    def _no_room(self, now: float, pose: Pose2D) -> str | None:
+        """A turn due has no room either way: held while the map may change (a replan may turn
+        elsewhere), for as long as a mission waits for a plan; then why the mission fails."""
+        at = [round(pose.x, 2), round(pose.y, 2)]
+        if self._no_room_since is None:
+            self._no_room_since = now
+            _log.warning("no room to turn: a corner would sweep into something", at=at)
+        elif now - self._no_room_since > self.cfg.daemon.plan_retry_s:
+            return f"no room to turn on the spot at {at}: a corner of the robot would touch something"
         return None
 
     def _refuse_if_held(self, now: float, pose: Pose2D, v: float) -> None:
@@ -612,6 +662,7 @@ class Daemon:
         mission = self.mission = Mission(goal=goal)
         self.plan, self._approach = None, None
         self._retry = PlanRetry(self.cfg.daemon.plan_retry_s)
+        self._no_room_since = None
         if first is not None:
             self._follow(first)
         with log.bind(mission=mission.id):

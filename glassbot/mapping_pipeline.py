@@ -163,11 +163,15 @@ class MapPipeline:
         self.scans += 1
         return MapStep(scan, robot, sensor, moved)
 
-    def surfaces(self, blocked: npt.NDArray[np.bool_], margin_m: float) -> CellSurfaces | None:
+    def surfaces(
+        self, blocked: npt.NDArray[np.bool_], margin_m: float, *, every_echo: bool = False
+    ) -> CellSurfaces | None:
         """Where in their cells the obstacles of `blocked` (H, W) lie, for the planner and the safety
         box (glassbot/planner/surfaces.py): the sub-squares their direct echoes fell in, a found
         pane's piece. None with the paper's mapper (no echoes of its own): every obstacle fills its
-        square."""
+        square. `every_echo`: every cell's echoes, a pane's and close ones too (what a turn on the
+        spot keeps clear of: turning.py; glass going on unseen past its echoes is the planner's
+        care, which keeps the path clear of the whole square)."""
         m = self.mapper
         if not isinstance(m, GlassAwareMapper):
             return None
@@ -181,9 +185,10 @@ class MapPipeline:
         masks = m.hit_mask.reshape(-1).copy()
         masks[near] |= self.near.sub_mask.reshape(-1)[near]
         dirs = m.hit_dirs.reshape(-1)[near] | self.near.dirs.reshape(-1)[near]
-        narrow = near[widest_arc_deg(dirs) < self._diffuse_arc_deg]
-        masks[narrow] = 0
-        masks[m.specular().reshape(-1)] = 0
+        if not every_echo:
+            narrow = near[widest_arc_deg(dirs) < self._diffuse_arc_deg]
+            masks[narrow] = 0
+            masks[m.specular().reshape(-1)] = 0
         panes = np.flatnonzero(blocked.reshape(-1) & m.pane_cells.reshape(-1))
         return build_surfaces(
             self.grid, masks, panes, panes=m.panes(), margin_m=margin_m, continuations=m.continuations()

@@ -3,8 +3,9 @@
 Pure functions of the latest data, each giving a `Hold` reason (or None / True). On every scan the
 daemon asks `stale` and `base_fault` before it commands the base, and `beam_ahead` and
 `mapped_obstacle_ahead` before it drives forward; it commands zero (or only the turn, for an
-obstacle ahead) while one gives a reason, and a base fault also fails the mission. The robot's own
-2 s watchdog is the backstop behind this, never the plan.
+obstacle ahead) while one gives a reason, and a base fault also fails the mission. A turn on the
+spot goes only where its corners' sweep has room (glassbot/turning.py). The robot's own 2 s
+watchdog is the backstop behind this, never the plan.
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ class Hold(enum.StrEnum):
     MAPPED_OBSTACLE_AHEAD = "mapped_obstacle_ahead"
     NO_PLAN = "no_plan"  # the planner found no way yet; the mission waits (glassbot/replanning.py)
     LOCALIZING = "localizing"  # after an outage, until a scan matches the map again
+    NO_ROOM_TO_TURN = "no_room_to_turn"  # a turn in place would sweep a corner into something
 
 
 @dataclass(frozen=True, slots=True)

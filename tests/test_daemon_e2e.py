@@ -45,6 +45,8 @@ GLASS_DOOR = Path(__file__).parent / "worlds" / "glass_door.yaml"
 ALCOVE = Path(__file__).parent / "worlds" / "alcove.yaml"
 CLOSET = Path(__file__).parent / "worlds" / "closet.yaml"
 PASSAGE = Path(__file__).parent / "worlds" / "passage.yaml"
+JAMB = Path(__file__).parent / "worlds" / "jamb.yaml"
+NARROW = Path(__file__).parent / "worlds" / "narrow.yaml"
 
 
 @dataclass
@@ -174,6 +176,31 @@ async def test_a_way_the_stopping_box_keeps_refusing_ends_in_unreachable_not_a_s
         assert caplog.text.count("the way the stopping box refused is the only way") == RefusedWay.RETRIES
         assert r.sim.collisions == 0 and r.sim.robot.cmd_v == 0.0
         assert r.sim.robot.true_pose.x < 2.5  # it never entered the passage
+
+
+async def test_beside_a_jamb_the_robot_turns_towards_its_goal_without_touching_it(tmp_path: Path) -> None:
+    # The short turn towards the goal would sweep the robot's rear-left corner through the jamb
+    # (tests/worlds/jamb.yaml). Before: it turned on the spot and hit it (`bumper`).
+    async with rig(tmp_path, world=JAMB) as r:
+        status = await run_mission(r.daemon, r.goal(), MISSION_TIMEOUT_S + 30)
+        assert r.sim.collisions == 0
+        assert status["mission"]["state"] == "succeeded", status["mission"]
+
+
+async def test_with_no_room_to_turn_round_the_robot_holds_then_the_mission_fails_with_the_reason(
+    tmp_path: Path,
+) -> None:
+    # A dead-end corridor too narrow to turn round in, the goal behind (tests/worlds/narrow.yaml).
+    # Before: it turned on the spot and swept a corner into a wall (`bumper`).
+    long = RobotConfig(length_m=0.80, width_m=0.38, front_m=0.40)
+    async with rig(tmp_path, world=NARROW, robot=long, plan_retry_s=5.0) as r:
+        status = await run_mission(r.daemon, r.goal(), MISSION_TIMEOUT_S + 30)
+        mission = status["mission"]
+        assert r.sim.collisions == 0
+        assert mission["state"] == "failed" and mission["reason"] == "unreachable", mission
+        assert "no room to turn" in mission["detail"]
+        assert mission["elapsed_s"] < 30.0  # plan_retry_s of holding, not the mission's timeout
+        assert r.sim.robot.cmd_v == 0.0 and r.sim.robot.cmd_omega == 0.0
 
 
 def push(robot: SimRobot, dx: float) -> None:

@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Callable
 
 import pytest
 
 from glassbot.config import FollowerConfig
 from glassbot.follower import Follower
+from glassbot.turning import CREEP_MAX_M, CREEP_V_M_S, Choice, Move
 from glassbot.types import Pose2D, wrap_angle
 
 
@@ -84,3 +86,52 @@ def test_held_from_driving_forward_it_faces_its_waypoint_at_the_turns_full_pace(
         pose = Pose2D(pose.x, pose.y, wrap_angle(pose.theta + c.omega * dt))
         scans += 1
     assert scans * dt < 2.0, f"{scans * dt:.1f} s to face the waypoint"
+
+
+def _room(move: Move, sign: float = 0.0) -> Callable[[tuple[float, float], Choice | None], Choice]:
+    """A `room` that always answers the same: what turning.choose would say of some surroundings."""
+    return lambda target, going: Choice(move, sign)
+
+
+def test_a_turn_with_room_only_the_long_way_goes_the_long_way() -> None:
+    f = Follower(FollowerConfig())
+    f.set_path([(0.0, -2.0)])  # 90° to the right
+    for _ in range(10):
+        c = f.command(Pose2D(), 0.04, _room(Move.TURN, +1.0))
+    assert c.v == 0.0 and c.omega > 0.0  # turning left, the long way round
+
+
+def test_a_creep_stops_the_turn_first_then_goes_straight_slowly() -> None:
+    f = Follower(FollowerConfig())
+    f.set_path([(0.0, -2.0)])
+    for _ in range(10):  # turning right at pace
+        f.command(Pose2D(), 0.04)
+    cmds = [f.command(Pose2D(), 0.04, _room(Move.CREEP, +1.0)) for _ in range(40)]
+    assert all(c.creeping for c in cmds)
+    moving = [c for c in cmds if c.v != 0.0]
+    assert moving and all(c.omega == 0.0 for c in moving)  # straight, once the turn has stopped
+    assert cmds[0].v == 0.0 and cmds[0].omega < 0.0  # still stopping the turn
+    assert max(c.v for c in cmds) == pytest.approx(CREEP_V_M_S)
+
+
+def test_a_creep_ends_after_creep_max_m_however_often_it_restarts_and_the_robot_holds() -> None:
+    f = Follower(FollowerConfig())
+    f.set_path([(0.0, -2.0)])
+    creep = _room(Move.CREEP, +1.0)
+    x, held = 0.0, False
+    for step in range(400):
+        c = f.command(Pose2D(x, 0.0, 0.0), 0.04, creep)
+        if c.held:
+            held = True
+            break
+        x += c.v * 0.04
+        if step % 20 == 19:
+            f.reset_motion()  # a hold in between (the box, a stale scan): the creep starts again
+    assert held and x == pytest.approx(CREEP_MAX_M, abs=0.01)
+
+
+def test_no_room_either_way_holds_the_robot() -> None:
+    f = Follower(FollowerConfig())
+    f.set_path([(0.0, -2.0)])
+    c = f.command(Pose2D(), 0.04, _room(Move.BLOCKED))
+    assert c.held and (c.v, c.omega) == (0.0, 0.0)
