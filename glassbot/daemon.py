@@ -58,6 +58,15 @@ FACING_RAD = 0.1
 STATUS_INTERVAL_S = 0.25
 
 
+def _log_turn(choice: turning.Choice, target: tuple[float, float]) -> None:
+    """Why a turn on the spot is not the plain short one (a hold says so itself: `_no_room`)."""
+    if choice.move is turning.Move.CREEP:
+        way = "ahead" if choice.sign > 0 else "back"
+        _log.info("no room to turn here: creeping to where there is", way=way)
+    elif choice.move is turning.Move.TURN and choice.sign * math.atan2(target[1], target[0]) < 0.0:
+        _log.info("no room to turn the short way: turning the long way round")
+
+
 def warm_up(cfg: Config) -> None:
     """Compile every numba kernel a step uses before the loop runs: compiling one inside the loop
     (seconds on a cold cache) would leave the robot on a stale command and the map behind."""
@@ -537,7 +546,10 @@ class Daemon:
                 robot=robot,
                 surfaces=self._echoes_of,
             )
-            return turning.choose(near, target, robot, going)
+            choice = turning.choose(near, target, robot, going)
+            if choice != going:
+                _log_turn(choice, target)
+            return choice
 
         return room
 

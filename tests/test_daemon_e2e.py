@@ -178,13 +178,16 @@ async def test_a_way_the_stopping_box_keeps_refusing_ends_in_unreachable_not_a_s
         assert r.sim.robot.true_pose.x < 2.5  # it never entered the passage
 
 
-async def test_beside_a_jamb_the_robot_turns_towards_its_goal_without_touching_it(tmp_path: Path) -> None:
+async def test_beside_a_jamb_the_robot_turns_towards_its_goal_without_touching_it(
+    tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
     # The short turn towards the goal would sweep the robot's rear-left corner through the jamb
     # (tests/worlds/jamb.yaml). Before: it turned on the spot and hit it (`bumper`).
     async with rig(tmp_path, world=JAMB) as r:
         status = await run_mission(r.daemon, r.goal(), MISSION_TIMEOUT_S + 30)
         assert r.sim.collisions == 0
         assert status["mission"]["state"] == "succeeded", status["mission"]
+        assert "no room to turn here: creeping" in caplog.text  # it made room first
 
 
 async def test_with_no_room_to_turn_round_the_robot_holds_then_the_mission_fails_with_the_reason(
