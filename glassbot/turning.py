@@ -34,7 +34,7 @@ from glassbot.config import Mount, RobotConfig
 from glassbot.mapper.grid import CellClass, GridSpec
 from glassbot.mapper.mirror import SUB
 from glassbot.mapper.near import SELF_RANGE_M
-from glassbot.planner.surfaces import PANE_RADIUS_M, CellSurfaces
+from glassbot.planner.surfaces import PANE_RADIUS_M, WHOLE_SQUARE, CellSurfaces, sub_squares_of
 from glassbot.types import LaserScan, Pose2D
 
 F64 = npt.NDArray[np.float64]
@@ -150,12 +150,9 @@ def mapped(
             pane[1].extend(ay + t * (by - ay))
             continue
         mask = int(where.mask[k]) if where is not None else 0
-        row, col = divmod(int(k), grid.width)
-        for bit in range(SUB * SUB):
-            if mask == 0 or mask >> bit & 1:
-                sy, sx = divmod(bit, SUB)
-                square[0].append(grid.origin_x + col * grid.resolution + (sx + 0.5) * sub)
-                square[1].append(grid.origin_y + row * grid.resolution + (sy + 0.5) * sub)
+        for x0, y0, x1, y1 in sub_squares_of(grid, int(k), mask or WHOLE_SQUARE):
+            square[0].append(0.5 * (x0 + x1))
+            square[1].append(0.5 * (y0 + y1))
     c, s = math.cos(pose.theta), math.sin(pose.theta)
 
     def local(points: tuple[list[float], list[float]], radius: float) -> Nearby:

@@ -77,17 +77,25 @@ class CellSurfaces:
 
     def sub_squares(self, spec: GridSpec, cell: int) -> list[tuple[float, float, float, float]]:
         """The cell's sub-squares that hold echoes: (x_min, y_min, x_max, y_max) in metres."""
-        size = spec.resolution / SUB
-        row, col = divmod(int(cell), spec.width)
-        x0 = spec.origin_x + col * spec.resolution
-        y0 = spec.origin_y + row * spec.resolution
-        m = int(self.mask[cell])
-        out = []
-        for bit in range(SUB * SUB):
-            if m >> bit & 1:
-                sy, sx = divmod(bit, SUB)
-                out.append((x0 + sx * size, y0 + sy * size, x0 + (sx + 1) * size, y0 + (sy + 1) * size))
-        return out
+        return sub_squares_of(spec, cell, int(self.mask[cell]))
+
+
+# Every sub-square of a cell: the mask of an obstacle that may lie anywhere in its square.
+WHOLE_SQUARE = (1 << (SUB * SUB)) - 1
+
+
+def sub_squares_of(spec: GridSpec, cell: int, mask: int) -> list[tuple[float, float, float, float]]:
+    """The sub-squares of `cell` (flat index) set in `mask`: (x_min, y_min, x_max, y_max) in metres."""
+    size = spec.resolution / SUB
+    row, col = divmod(int(cell), spec.width)
+    x0 = spec.origin_x + col * spec.resolution
+    y0 = spec.origin_y + row * spec.resolution
+    out = []
+    for bit in range(SUB * SUB):
+        if mask >> bit & 1:
+            sy, sx = divmod(bit, SUB)
+            out.append((x0 + sx * size, y0 + sy * size, x0 + (sx + 1) * size, y0 + (sy + 1) * size))
+    return out
 
 
 def build(
