@@ -7,6 +7,7 @@ RSSI, the tests compare with the geometry they built.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -60,19 +61,39 @@ def drive(
 ) -> Any:
     """Map a straight drive from `start` to `end` (heading along it) in `steps` scans at 25 Hz, on `spec`
     (12 m × 12 m around the start), calling `each_second` with the mapper after every 25 scans."""
-    spec = spec or GridSpec.around(start[0], start[1], 12.0, 12.0, 0.15)
+    return drive_legs(
+        w, [start, end], seed=seed, steps=steps, mapper=mapper, spec=spec, each_second=each_second
+    )
+
+
+def drive_legs(
+    w: World,
+    points: list[tuple[float, float]],
+    *,
+    seed: int = 0,
+    steps: int = 160,
+    mapper: type = GlassAwareMapper,
+    spec: GridSpec | None = None,
+    each_second: Callable[[Any], None] | None = None,
+) -> Any:
+    """`drive` through `points`: a straight leg between each two, `steps` scans each, turning on the spot
+    (unmapped) between them."""
+    spec = spec or GridSpec.around(points[0][0], points[0][1], 12.0, 12.0, 0.15)
     m = mapper(spec, MapperConfig())
     laser = LaserModel(np.random.default_rng(seed))
     gate = MotionGate(0.01, 0.01, False)
-    heading = math.atan2(end[1] - start[1], end[0] - start[0])
-    for i in range(steps):
-        f = i / (steps - 1)
-        robot = Pose2D(start[0] + f * (end[0] - start[0]), start[1] + f * (end[1] - start[1]), heading)
-        result = laser.scan(w, sensor_pose(robot, MOUNT))
-        scan = LaserScan(result.ranges, LMS100_ANGLE_MIN, LMS100_ANGLE_INCREMENT, i / 25.0, result.rssi)
-        m.update(scan, sensor_pose(robot, MOUNT), gate(robot))
-        if each_second is not None and i % 25 == 24:
-            each_second(m)
+    i = 0
+    for start, end in itertools.pairwise(points):
+        heading = math.atan2(end[1] - start[1], end[0] - start[0])
+        for k in range(steps):
+            f = k / (steps - 1)
+            robot = Pose2D(start[0] + f * (end[0] - start[0]), start[1] + f * (end[1] - start[1]), heading)
+            result = laser.scan(w, sensor_pose(robot, MOUNT))
+            scan = LaserScan(result.ranges, LMS100_ANGLE_MIN, LMS100_ANGLE_INCREMENT, i / 25.0, result.rssi)
+            m.update(scan, sensor_pose(robot, MOUNT), gate(robot))
+            if each_second is not None and i % 25 == 24:
+                each_second(m)
+            i += 1
     return m
 
 
@@ -205,6 +226,49 @@ def test_a_pane_bounded_by_a_post_ends_where_the_post_begins() -> None:
     # line are a cell long, not aligned with the grid; the post's cell begins at x = 3.0.
     assert 2.85 < xs[1] <= 3.0
     assert xs[0] <= 1.05
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_a_pane_ends_at_its_door_jamb_not_in_the_doorway(seed: int) -> None:
+    # A glass screen along x = 4 with a door 0.80 m clear (y 2.65-3.45) between two 5 cm jambs, the
+    # whole room turned 45° to the grid as glass_room is. The robot drives along the screen at 0.30 m,
+    # then back towards the door, seeing the south jamb's face from the doorway: that bin of the
+    # line holds a pane by the jamb's echoes alone, and the pane drawn to the bin's far end reached
+    # 0.14 m into the doorway (to y 2.79), where the stopping box refused the door. It ends where
+    # the jamb's echoes do: at the jamb, short of the door's middle by what the map can tell.
+    turn = math.radians(45.0)
+
+    def at(x: float, y: float) -> tuple[float, float]:
+        return x * math.cos(turn) - y * math.sin(turn), x * math.sin(turn) + y * math.cos(turn)
+
+    def jamb(y: float) -> dict[str, Any]:
+        return {"center": list(at(4.0, y)), "size": [0.05, 0.05]}
+
+    start = at(3.7, 0.6)
+    w = World.from_mapping(
+        {
+            "version": 1,
+            "name": "door",
+            "walls": [{"points": [list(at(*p)) for p in ((0, 0), (10, 0), (10, 6), (0, 6))], "closed": True}],
+            "segments": [pane(at(4.0, 0.8), at(4.0, 2.6)), pane(at(4.0, 3.5), at(4.0, 5.2))],
+            "posts": [jamb(2.625), jamb(3.475)],
+            "start": {"x": start[0], "y": start[1], "theta_deg": 135},
+        }
+    )
+    m = drive_legs(w, [start, at(3.7, 4.8), at(3.2, 4.6), at(3.45, 3.35)], seed=seed, steps=100)
+    back = -turn  # into the room's own frame, where the screen is x = 4
+
+    def own(p: tuple[float, float]) -> tuple[float, float]:
+        return p[0] * math.cos(back) - p[1] * math.sin(back), p[0] * math.sin(back) + p[1] * math.cos(back)
+
+    south = [(own(p), own(q)) for p, q in m.panes()]
+    south = [
+        max(p[1], q[1])
+        for p, q in south
+        if abs(p[0] - 4.0) < 0.1 and abs(q[0] - 4.0) < 0.1 and min(p[1], q[1]) < 2.0
+    ]
+    assert len(south) == 1
+    assert 2.60 <= south[0] <= 2.65 + 0.10  # the jamb's face is at 2.65
 
 
 def test_a_stretch_whose_ghosts_are_often_as_strong_as_their_sources_is_no_pane() -> None:

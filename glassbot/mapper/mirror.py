@@ -94,6 +94,46 @@ def sub_bit(x: float, y: float, origin_x: float, origin_y: float, res: float) ->
 
 
 @njit
+def echo_extent(  # noqa: PLR0917 (a numba kernel)
+    nx: float,
+    ny: float,
+    rho: float,
+    a0: float,
+    a1: float,
+    band: float,
+    sub_mask: npt.NDArray[np.uint16],
+    origin_x: float,
+    origin_y: float,
+    res: float,
+    width: int,
+    height: int,
+) -> tuple[float, float]:
+    """The stretch a0..a1 of the line n·p = ρ (along-coordinates): how far along it the sub-squares
+    within `band` of it that hold direct echoes (`sub_mask`) reach, from their centres half a
+    sub-square either way; (inf, -inf) where none do."""
+    sub = res / SUB
+    fine = 0.5 * sub
+    n_a = max(1, math.ceil((a1 - a0) / fine))
+    n_o = max(1, math.ceil(band / fine))
+    lo, hi = math.inf, -math.inf
+    for i in range(n_a):
+        a = a0 + (i + 0.5) * (a1 - a0) / n_a
+        for j in range(-n_o, n_o + 1):
+            o = rho + band * j / n_o
+            x = o * nx - a * ny
+            y = o * ny + a * nx
+            k = cell_at(x, y, origin_x, origin_y, res, width, height)
+            if k < 0 or not sub_mask[k] & sub_bit(x, y, origin_x, origin_y, res):
+                continue
+            cx = origin_x + (math.floor((x - origin_x) / sub) + 0.5) * sub
+            cy = origin_y + (math.floor((y - origin_y) / sub) + 0.5) * sub
+            along = cx * -ny + cy * nx
+            lo = min(lo, along - 0.5 * sub)
+            hi = max(hi, along + 0.5 * sub)
+    return lo, hi
+
+
+@njit
 def is_weaker(  # noqa: PLR0917 (a numba kernel)
     beam_rssi: float, cell: int, rsum: F32Array, rcount: I32Array, margin: float, use_rssi: bool
 ) -> int:
