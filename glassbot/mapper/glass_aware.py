@@ -614,7 +614,7 @@ class GlassAwareMapper:
         Widened to a post or frame within `frame_reach_m`, the pane ends where that bin begins: the
         post's cell is an obstacle of its own (its echoes), and a pane drawn across it would reach a
         bin past it, into a doorway beside the post. An end bin that holds a pane by the line's own
-        echoes alone holds it where they fell (`_clip_to_echoes`).
+        echoes alone holds it where they fell, within GLASS_BAND_M of the line (`mirror.echo_extent`).
         """
         g, spec = self.glass, self.spec
         n_bins = line.counts.shape[1]
@@ -627,41 +627,10 @@ class GlassAwareMapper:
             line.counts, line.state, line.confirmed, nx, ny, line.rho, line.a_min, self._hits,
             g.surface_min_hits, spec.origin_x, spec.origin_y, spec.resolution, spec.width, spec.height,
             g.bin_min_matches, g.support_ratio, g.min_pane_bins, g.confirm_matches, g.weak_ratio,
-            g.max_gap_bins, math.ceil(g.frame_reach_m / spec.resolution), self._segment_buffer,
+            g.max_gap_bins, math.ceil(g.frame_reach_m / spec.resolution), self._hit_mask, GLASS_BAND_M,
+            self._segment_buffer,
         )  # fmt: skip
-        return [self._clip_to_echoes(line, float(a0), float(a1)) for a0, a1 in self._segment_buffer[:n]]
-
-    def _clip_to_echoes(self, line: PaneLine, a0: float, a1: float) -> tuple[float, float]:
-        """The stretch a0..a1, its end bins that hold a pane by the line's own echoes alone (no
-        ghosts where they were predicted) cut to where those echoes fell. A door jamb on the line is
-        such a bin: its echoes made it a pane to the bin's far end, 0.13 m into a glass room's
-        doorway, and the stopping box refused the door (glass_room, seed 0)."""
-        spec = self.spec
-        res = spec.resolution
-        nx, ny = line.normal
-        grid = (spec.origin_x, spec.origin_y, res, spec.width, spec.height)
-
-        def echoes_in(b: int) -> tuple[float, float]:
-            start = line.a_min + b * res
-            return mirror.echo_extent(
-                nx, ny, line.rho, start, start + res, GLASS_BAND_M, self._hit_mask, *grid
-            )
-
-        b0 = round((a0 - line.a_min) / res)
-        b1 = round((a1 - line.a_min) / res) - 1
-        if self._by_own_echoes(line, b0) and math.isfinite(lo := echoes_in(b0)[0]):
-            a0 = max(a0, lo)
-        if self._by_own_echoes(line, b1) and math.isfinite(hi := echoes_in(b1)[1]):
-            a1 = min(a1, hi)
-        return a0, max(a0, a1)
-
-    def _by_own_echoes(self, line: PaneLine, b: int) -> bool:
-        """Whether bin `b` holds a pane (mirror.line_segments' rule) by its own echoes, not its ghosts."""
-        if not (0 <= b < line.state.shape[0]) or line.state[b] <= 0:
-            return False
-        match = float(line.counts[mirror.V_MATCH, b])
-        against = float(line.counts[mirror.V_MISS, b] + line.counts[mirror.V_STRONG, b])
-        return match < self.glass.support_ratio * against
+        return [(float(a0), float(a1)) for a0, a1 in self._segment_buffer[:n]]
 
     def _refute_crossed(self, sx: float, sy: float) -> None:
         """The laser itself went through a line: no pane is where it passed."""

@@ -948,11 +948,15 @@ def line_segments(  # noqa: PLR0917 (a numba kernel)
     weak_ratio: float,
     max_gap_bins: int,
     frame_bins: int,
+    sub_mask: npt.NDArray[np.uint16],
+    band: float,
     out: FloatArray,
 ) -> int:
     """Judge the bins of a line and return its stretches that hold a pane (`GlassAwareMapper._segments`
     says the rules): `state` is updated in place, the stretches (a0, a1) go into `out`, their number
-    is returned. A bin is solid where its cell holds `surface_min` direct echoes (a post, a frame)."""
+    is returned. A bin is solid where its cell holds `surface_min` direct echoes (a post, a frame).
+    An end bin that holds a pane by its own echoes alone ends where the sub-squares (`sub_mask`)
+    holding direct echoes within `band` of the line do (`echo_extent`)."""
     n = counts.shape[1]
     solid = np.zeros(n, dtype=np.bool_)
     support = np.zeros(n, dtype=np.bool_)
@@ -1006,10 +1010,27 @@ def line_segments(  # noqa: PLR0917 (a numba kernel)
             continue  # too little evidence yet
         w0 = _frame_end(b0, -1, solid, refuted, frame_bins)
         w1 = _frame_end(b1, 1, solid, refuted, frame_bins)
-        out[n_out, 0] = a_min + (w0 + 1 if w0 < b0 else b0) * res
-        out[n_out, 1] = a_min + (w1 if w1 > b1 else b1 + 1) * res
+        a0 = a_min + (w0 + 1 if w0 < b0 else b0) * res
+        a1 = a_min + (w1 if w1 > b1 else b1 + 1) * res
+        # An end at its end bin's edge (a post next to it, or none), that bin held by its own echoes
+        # alone: the pane ends where they fell (a door jamb's echoes drew it 0.13 m into a door).
+        grid = (origin_x, origin_y, res, width, height)
+        if w0 >= b0 - 1 and _by_own_echoes(counts, b0, support_ratio):
+            lo, _ = echo_extent(nx, ny, rho, a0, a0 + res, band, sub_mask, *grid)
+            a0 = max(a0, lo) if math.isfinite(lo) else a0
+        if w1 <= b1 + 1 and _by_own_echoes(counts, b1, support_ratio):
+            _, hi = echo_extent(nx, ny, rho, a1 - res, a1, band, sub_mask, *grid)
+            a1 = min(a1, hi) if math.isfinite(hi) else a1
+        out[n_out, 0] = a0
+        out[n_out, 1] = max(a0, a1)
         n_out += 1
     return n_out
+
+
+@njit
+def _by_own_echoes(counts: F32Array, b: int, support_ratio: float) -> bool:
+    """Whether a bin that holds a pane holds it by the line's own echoes, not by its images."""
+    return bool(counts[V_MATCH, b] < support_ratio * (counts[V_MISS, b] + counts[V_STRONG, b]))
 
 
 @njit
@@ -1111,7 +1132,7 @@ def compile_kernels() -> None:
     cell_at(0.1, 0.1, *grid)  # called from Python too (a door's continuation): a signature of its own
     line_segments(
         np.zeros((N_VERDICTS, 20), np.float32), np.zeros(20, np.int8), False, 0.0, 1.0, 0.3, -1.0, i32, 1,
-        *grid, 6.0, 0.5, 4, 60.0, 4.0, 2, 2, np.zeros((20, 2)),
+        *grid, 6.0, 0.5, 4, 60.0, 4.0, 2, 2, np.zeros(w * h, dtype=np.uint16), 0.05, np.zeros((20, 2)),
     )  # fmt: skip
     unjudge_seen_through(
         np.ones(20, np.int8), np.zeros((N_VERDICTS, 20), np.float32), 0.0, 1.0, 0.3, -1.0, 0.1, 0.0, 0.0,
