@@ -63,7 +63,7 @@ def _log_turn(choice: turning.Choice, target: tuple[float, float]) -> None:
     if choice.move is turning.Move.CREEP:
         way = "ahead" if choice.sign > 0 else "back"
         _log.info("no room to turn here: creeping to where there is", way=way)
-    elif choice.move is turning.Move.TURN and choice.sign * math.atan2(target[1], target[0]) < 0.0:
+    elif choice.long_way(math.atan2(target[1], target[0])):
         _log.info("no room to turn the short way: turning the long way round")
 
 

@@ -115,7 +115,7 @@ class Follower:
             self._creep_from = None
         self._going = choice
         if choice.move is Move.TURN:
-            if choice.sign * error < 0.0:  # the long way round: far from the waypoint's heading
+            if choice.long_way(error):  # far from the waypoint's heading
                 omega = choice.sign * self.cfg.max_omega_rad_s
             return self._limited(0.0, omega, dt)
         if choice.move is Move.CREEP:

@@ -69,6 +69,10 @@ class Choice:
     move: Move
     sign: float = 0.0
 
+    def long_way(self, error: float) -> bool:
+        """Whether this is a turn away from a heading error of `error` (rad): the long way round."""
+        return self.move is Move.TURN and self.sign * error < 0.0
+
 
 @dataclass(frozen=True, slots=True)
 class Nearby:
