@@ -182,7 +182,7 @@ class MapPipeline:
         # unless its echoes came from directions wider than a pane's lobe: a door's jamb, seen from
         # wherever the robot passed it (mapper/directions.py), with its close echoes' sub-squares.
         near = self.near.blocked
-        masks = m.hit_mask.reshape(-1).copy()
+        masks = m.surface_mask().reshape(-1)
         masks[near] |= self.near.sub_mask.reshape(-1)[near]
         dirs = m.hit_dirs.reshape(-1)[near] | self.near.dirs.reshape(-1)[near]
         if not every_echo:

@@ -387,6 +387,42 @@ def test_echoes_brighter_than_every_diffuse_surface_are_specular_and_without_rss
     assert dark.specular().all()
 
 
+def test_a_sub_square_whose_echoes_are_mostly_as_faint_as_ghosts_holds_no_surface() -> None:
+    # A cell two metres from the robot holds a surface's echoes in one corner and, in the opposite
+    # one, echoes 2.1 decades fainter than the room's walls (normalised to 1 m): a wall's mirror image
+    # that no found pane explains, as across glass_room's door next to its jamb (docs/glass.md, "The
+    # door refused, 2026-12-25"). Speckle lifts one in five of them over the suspect gate (1.8
+    # decades). The cell's sub-squares are the surface's alone; without RSSI, nothing tells them apart.
+    spec = GridSpec.around(2.0, 1.75, 6.0, 6.0, 0.15)
+    counts = MapperConfig().glass.rssi_counts_per_decade
+    row, col = spec.world_to_cell(3.0, 0.7)
+    x0, y0 = spec.origin_x + col * spec.resolution, spec.origin_y + row * spec.resolution
+    sub = spec.resolution / mirror.SUB
+    surface = (x0 + 0.5 * sub, y0 + 0.5 * sub)  # the lower left sub-square (bit 0)
+    image = (x0 + 3.5 * sub, y0 + 3.5 * sub)  # the upper right one (bit 15)
+    rng = np.random.default_rng(0)
+    angles = LMS100_ANGLE_MIN + LMS100_ANGLE_INCREMENT * np.arange(BEAMS)
+    lit = GlassAwareMapper(spec, MapperConfig())
+    dark = GlassAwareMapper(spec, MapperConfig())
+    for k in range(100):
+        pose = Pose2D(1.0 + 0.01 * k, 1.7, 0.0)
+        ranges = cast(pose, room(), rng)
+        drop = np.zeros(BEAMS)  # decades under a diffuse surface at its range
+        for (px, py), faint in ((surface, 0.0), (image, 2.1 if k % 5 else 1.2)):
+            i = int(np.argmin(np.abs(np.angle(np.exp(1j * (angles - math.atan2(py - pose.y, px - pose.x)))))))
+            ranges[i] = math.hypot(px - pose.x, py - pose.y)
+            drop[i] = faint
+        rssi = 200.0 - 2.0 * counts * np.log10(np.maximum(ranges, 0.1)) - counts * drop
+        lit.update(LaserScan(ranges, LMS100_ANGLE_MIN, LMS100_ANGLE_INCREMENT, k / 25.0, rssi), pose, True)
+        dark.update(LaserScan(ranges, LMS100_ANGLE_MIN, LMS100_ANGLE_INCREMENT, k / 25.0), pose, True)
+        lit.classify()
+        dark.classify()
+    assert lit.hits[row, col] >= 150  # both corners' echoes are direct hits of the cell
+    assert lit.hit_mask[row, col] == dark.hit_mask[row, col] == 1 | 1 << 15  # where echoes fell
+    assert lit.surface_mask()[row, col] == 1  # where the surface is: its corner alone
+    assert dark.surface_mask()[row, col] == 1 | 1 << 15
+
+
 def test_the_ghosts_of_a_wall_met_at_a_slant_are_ghosts_where_its_cells_begin_before_it() -> None:
     # A known pane along y = 2, a wall along y = 0 lying 5 cm into its cells (y -0.05 to 0.10), the
     # robot driving along y = 1. Beams rising at 30-78° meet the pane 12-60° off its normal and come

@@ -161,6 +161,10 @@ class GlassAwareMapper:
         size = spec.width * spec.height
         self._hits = np.zeros(size, dtype=np.int32)
         self._hit_mask = np.zeros(size, dtype=np.uint16)  # where in each cell direct echoes fell
+        # ... and where mostly echoes as bright as a surface's did (mirror.add_echoes), with the score
+        # per sub-square that tells
+        self._bright_mask = np.zeros(size, dtype=np.uint16)
+        self._sub_score = np.zeros(size * mirror.SUB * mirror.SUB, dtype=np.int16)
         self._hit_dirs = np.zeros(size, dtype=np.uint64)  # from which directions (mapper/directions.py)
         self._ghosts = np.zeros(size, dtype=np.int32)
         self._view_x = np.zeros(size, dtype=np.float32)
@@ -233,6 +237,14 @@ class GlassAwareMapper:
     def hit_mask(self) -> npt.NDArray[np.uint16]:
         """Per cell, the sub-squares its direct echoes fell in (`mirror.sub_bit`)."""
         return self._hit_mask.reshape(self.spec.shape)
+
+    def surface_mask(self) -> npt.NDArray[np.uint16]:
+        """Per cell, where in it the surface that its echoes show lies (a new array): the sub-squares
+        most of whose echoes were brighter than a suspected ghost's, where some were; else every one
+        its echoes fell in. What the planner and the stopping box place the cell's obstacle by
+        (`MapPipeline.surfaces`): a wall's mirror image in a door jamb's cell is not the jamb."""
+        mask: npt.NDArray[np.uint16] = np.where(self._bright_mask != 0, self._bright_mask, self._hit_mask)
+        return mask.reshape(self.spec.shape)
 
     @property
     def hit_dirs(self) -> npt.NDArray[np.uint64]:
@@ -337,7 +349,8 @@ class GlassAwareMapper:
             sx, sy, dirx, diry, ranges, rssi, ghost, pane_t, *common,
             self._hits, self._ghosts, self._view_x, self._view_y, self._rsum, self._rcount, self._behind,
             self._pos_x, self._pos_y, self._nearest, self._scan_index, self._last_scan, self._scans,
-            self._hit_mask, self._hit_dirs,
+            self._hit_mask, self._hit_dirs, self._sub_score, self._bright_mask, self._faint_below(use_rssi),
+            g.suspect_min_range_m,
         )  # fmt: skip
         # The scans whose beams went through each cell (a ghost's beam turned at its pane).
         unexplained = np.where(ghost, 0.0, ranges)
@@ -695,7 +708,8 @@ class GlassAwareMapper:
                 g.rssi, g.rssi_margin_decades * g.rssi_counts_per_decade, self._panes, g.surface_min_hits,
                 spec.origin_x, spec.origin_y, spec.resolution, spec.width, spec.height,
                 g.min_pane_distance_m, g.end_gap_m, g.match_tolerance_m, self._behind,
-                self._pos_x, self._pos_y, self._hit_mask, self._hit_dirs,
+                self._pos_x, self._pos_y, self._hit_mask, self._hit_dirs, self._sub_score,
+                self._bright_mask,
             )  # fmt: skip
 
     def _fmt(self, line: PaneLine, seg: tuple[float, float]) -> str:
@@ -775,6 +789,21 @@ class GlassAwareMapper:
             if np.count_nonzero(solid) >= REFERENCE_MIN_CELLS:
                 self._reference = float(np.percentile(mean[solid], REFERENCE_PERCENTILE))
         return self._reference
+
+    def _faint_below(self, use_rssi: bool) -> float:
+        """The normalised RSSI under which an echo is as faint as a suspected ghost (`_faint`), by the
+        latest reference; -inf (none is) without RSSI or a reference yet."""
+        d = self.glass.suspect_rssi_decades
+        if not use_rssi or self._reference is None or d <= 0.0:
+            return -math.inf
+        return self._reference - d * self.glass.rssi_counts_per_decade
+
+    def echoes_restored(self) -> None:
+        """`echo_statistics` were written from a save: each sub-square it marks counts as one echo
+        that was not faint (the save keeps the marks, not their scores)."""
+        bits = (self._hit_mask[:, None] >> np.arange(mirror.SUB * mirror.SUB, dtype=np.uint16)) & 1
+        self._sub_score[:] = bits.reshape(-1).astype(np.int16)
+        self._bright_mask[:] = self._hit_mask
 
     def _doubted_sources(self) -> npt.NDArray[np.bool_]:
         """Flat: the cells `_suspected` holds for mirror images, as of the last REFERENCE_EVERY scans

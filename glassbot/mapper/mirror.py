@@ -81,16 +81,25 @@ def cell_at(x: float, y: float, origin_x: float, origin_y: float, res: float, wi
 
 # A cell's echoes mark where in it they fell, on a SUB × SUB grid of bits (glassbot/planner/surfaces.py).
 SUB = 4
+# A sub-square's score of echoes that are not faint, less those that are (`add_echoes`), stays within
+# this: an int16, and a surface seen for minutes is not outvoted by a few minutes of its ghosts.
+SCORE_LIMIT = 1000
 
 
 @njit
-def sub_bit(x: float, y: float, origin_x: float, origin_y: float, res: float) -> int:
-    """The bit of the sub-square of its cell that (x, y) lies in (row-major, SUB × SUB)."""
+def sub_index(x: float, y: float, origin_x: float, origin_y: float, res: float) -> int:
+    """The sub-square of its cell that (x, y) lies in (row-major, SUB × SUB)."""
     fx = (x - origin_x) / res
     fy = (y - origin_y) / res
     sx = min(SUB - 1, max(0, int((fx - math.floor(fx)) * SUB)))
     sy = min(SUB - 1, max(0, int((fy - math.floor(fy)) * SUB)))
-    return 1 << (sy * SUB + sx)
+    return sy * SUB + sx
+
+
+@njit
+def sub_bit(x: float, y: float, origin_x: float, origin_y: float, res: float) -> int:
+    """The bit of the sub-square of its cell that (x, y) lies in."""
+    return 1 << sub_index(x, y, origin_x, origin_y, res)
 
 
 @njit
@@ -755,11 +764,13 @@ def reclassify_cells(  # noqa: PLR0917 (a numba kernel)
     pos_y: F32Array,
     sub_mask: npt.NDArray[np.uint16],
     dir_mask: npt.NDArray[np.uint64],
+    sub_score: npt.NDArray[np.int16],
+    bright_mask: npt.NDArray[np.uint16],
 ) -> int:
     """Retroactive: move to `ghosts` the echoes of every cell that was seen through a pane (from the
     mean of its viewpoints) and whose mirror image across it is an observed surface, with where they
-    fell and whence (`sub_mask`, `dir_mask`); mark `behind` the cells seen through a pane that stay
-    real (surfaces behind the glass). Returns cells moved."""
+    fell and whence (`sub_mask`, `dir_mask`, `sub_score`, `bright_mask`); mark `behind` the cells
+    seen through a pane that stay real (surfaces behind the glass). Returns cells moved."""
     moved = 0
     for c in range(hits.shape[0]):
         h = hits[c]
@@ -809,6 +820,8 @@ def reclassify_cells(  # noqa: PLR0917 (a numba kernel)
             rcount[c] = 0
             sub_mask[c] = 0
             dir_mask[c] = 0
+            sub_score[c * SUB * SUB : (c + 1) * SUB * SUB] = 0
+            bright_mask[c] = 0
             moved += 1
             break
     return moved
@@ -844,12 +857,22 @@ def add_echoes(  # noqa: PLR0917 (a numba kernel)
     scans: I32Array,
     sub_mask: npt.NDArray[np.uint16],
     dir_mask: npt.NDArray[np.uint64],
+    sub_score: npt.NDArray[np.int16],
+    bright_mask: npt.NDArray[np.uint16],
+    faint_below: float,
+    faint_from: float,
 ) -> None:
     """Count each echo in its cell: as a ghost, or as a direct hit with its viewpoint, position,
     RSSI, the nearest range it was seen from, the sub-square it fell in (`sub_mask`) and the sector
     of its direction (`dir_mask`, glassbot/mapper/directions.py), and as
     `behind` a known pane when the beam went through one first. `scans` counts the scans (numbered
-    `scan`) that hit a cell directly: a wall two metres away takes some sixteen beams of one scan."""
+    `scan`) that hit a cell directly: a wall two metres away takes some sixteen beams of one scan.
+
+    `bright_mask` marks the sub-squares most of whose echoes were not as faint as a suspected ghost
+    (`sub_score`, SUB² per cell: +1 for each echo, -1 for each with a normalised RSSI under
+    `faint_below` seen from beyond `faint_from`): where the surface that makes the cell an obstacle
+    lies. A wall's mirror image falls into the cell of a door's jamb and would mark the doorway;
+    speckle lifts one of its echoes in five over any gate, so no single echo decides."""
     for i in range(ranges.shape[0]):
         r = ranges[i]
         if r <= 0.0:
@@ -865,7 +888,17 @@ def add_echoes(  # noqa: PLR0917 (a numba kernel)
         hits[c] += 1
         pos_x[c] += sx + r * dirx[i]
         pos_y[c] += sy + r * diry[i]
-        sub_mask[c] |= sub_bit(sx + r * dirx[i], sy + r * diry[i], origin_x, origin_y, res)
+        b = sub_index(sx + r * dirx[i], sy + r * diry[i], origin_x, origin_y, res)
+        sub_mask[c] |= 1 << b
+        j = c * SUB * SUB + b
+        if rssi[i] < faint_below and r > faint_from:  # NaN (no RSSI) is not faint
+            sub_score[j] = max(sub_score[j] - 1, -SCORE_LIMIT)
+        else:
+            sub_score[j] = min(sub_score[j] + 1, SCORE_LIMIT)
+        if sub_score[j] > 0:
+            bright_mask[c] |= 1 << b
+        elif sub_score[j] < 0:
+            bright_mask[c] &= ~np.uint16(1 << b)
         dir_mask[c] |= direction_bit(dirx[i], diry[i])
         nearest[c] = min(nearest[c], r)
         if last_scan[c] != scan:
@@ -1122,11 +1155,13 @@ def compile_kernels() -> None:
         0.1, 0.1, d, d, f, f, b, pane_t, *grid, i32, i32.copy(), f32, f32.copy(), f32.copy(), i32.copy(),
         cells, f32.copy(), f32.copy(), np.full(w * h, np.inf, dtype=np.float32), 1, i32.copy(), i32.copy(),
         np.zeros(w * h, dtype=np.uint16), np.zeros(w * h, dtype=np.uint64),
+        np.zeros(w * h * SUB * SUB, dtype=np.int16), np.zeros(w * h, dtype=np.uint16), -math.inf, 1.5,
     )  # fmt: skip
     reclassify_cells(
         i32, i32.copy(), f32, f32.copy(), f32.copy(), i32.copy(), True, 1.0, panes, 1, *grid,
         0.1, 0.1, 0.1, cells.copy(), f32.copy(), f32.copy(), np.zeros(w * h, dtype=np.uint16),
-        np.zeros(w * h, dtype=np.uint64),
+        np.zeros(w * h, dtype=np.uint64), np.zeros(w * h * SUB * SUB, dtype=np.int16),
+        np.zeros(w * h, dtype=np.uint16),
     )  # fmt: skip
     vote_mode(np.zeros((4, 2)), 0.1, 0.1, 0.1, 0.1, np.linspace(-0.1, 0.1, 3), np.linspace(0.0, 0.2, 3))
     cell_at(0.1, 0.1, *grid)  # called from Python too (a door's continuation): a signature of its own

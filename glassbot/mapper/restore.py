@@ -31,4 +31,5 @@ def restore_mapper(
         saved = layers.get(name)
         if saved is not None and saved.shape == mapper.spec.shape:
             where[...] = saved
+    mapper.echoes_restored()
     return missing
