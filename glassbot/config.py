@@ -35,13 +35,13 @@ Count = Annotated[int, msgspec.Meta(ge=0)]
 # What the daemon holds per grid cell at its peak, in bytes: the paper mapper's layers (WDC int32, SDC
 # and CELL_0 epoch int64, seen), the close-range layer (hits int32, sub-squares uint16, directions
 # uint64) and the classes (36); the glass-aware mapper's own (direct and ghost echoes, scans,
-# viewpoint, echo position, RSSI, nearest range, sub-squares, directions, flags: about 60) and its
-# snapshot, which a save keeps whole; the matcher's echo statistics, coarse field and targets (27)
-# and their copy in a save (22); a replan's padded copies, costs and queue; and the snapshot a map
-# save copies and compresses. Measured with tracemalloc by tests/test_config.py (266 with the
-# glass-aware mapper; 177 before the echoes' directions and statistics were saved), which fails when
-# the daemon outgrows it.
-GRID_BYTES_PER_CELL = 288
+# viewpoint, echo position, RSSI, nearest range, sub-squares with their scores and bright marks,
+# directions, flags: about 95) and its snapshot, which a save keeps whole; the matcher's echo
+# statistics, coarse field and targets (27) and their copy in a save (22); a replan's padded copies,
+# costs and queue; and the snapshot a map save copies and compresses. Measured with tracemalloc by
+# tests/test_config.py (320; 266 before the sub-squares' scores, 177 before the echoes' directions
+# and statistics were saved), which fails when the daemon outgrows it.
+GRID_BYTES_PER_CELL = 328
 MIB = 1024 * 1024
 
 

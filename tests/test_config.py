@@ -238,8 +238,8 @@ def test_daemon_refuses_an_infinite_grid_before_it_starts(
 @pytest.mark.parametrize(
     ("text", "size"),
     [
-        ("mapper: {resolution_m: 0.005}\n", "26.8 GiB"),  # 10000 x 10000 cells
-        ("mapper: {width_m: 10000, height_m: 10000}\n", "1.16 TiB"),
+        ("mapper: {resolution_m: 0.005}\n", "30.5 GiB"),  # 10000 x 10000 cells
+        ("mapper: {width_m: 10000, height_m: 10000}\n", "1.33 TiB"),
         ("mapper: {resolution_m: 1.0e-300, width_m: 1.0e+300}\n", "more than any memory"),
     ],
 )

@@ -274,6 +274,7 @@ class GlassAwareMapper:
         shape = self.spec.shape
         return {
             "hit_mask": self._hit_mask.reshape(shape),
+            "hit_bright_mask": self._bright_mask.reshape(shape),
             "hit_dirs": self._hit_dirs.reshape(shape),
             "hit_view_x": self._view_x.reshape(shape),
             "hit_view_y": self._view_y.reshape(shape),
@@ -799,11 +800,15 @@ class GlassAwareMapper:
         return self._reference - d * self.glass.rssi_counts_per_decade
 
     def echoes_restored(self) -> None:
-        """`echo_statistics` were written from a save: each sub-square it marks counts as one echo
-        that was not faint (the save keeps the marks, not their scores)."""
-        bits = (self._hit_mask[:, None] >> np.arange(mirror.SUB * mirror.SUB, dtype=np.uint16)) & 1
-        self._sub_score[:] = bits.reshape(-1).astype(np.int16)
-        self._bright_mask[:] = self._hit_mask
+        """`echo_statistics` were written from a save, which keeps the marks, not their scores: each
+        bright sub-square counts as one echo that was not faint, each other marked one as one that was.
+        A save made before the bright marks were kept has none: all its marks count as bright."""
+        if not self._bright_mask.any():
+            self._bright_mask[:] = self._hit_mask
+        shifts = np.arange(mirror.SUB * mirror.SUB, dtype=np.uint16)
+        bright = (self._bright_mask[:, None] >> shifts) & 1
+        marked = (self._hit_mask[:, None] >> shifts) & 1
+        self._sub_score[:] = np.where(bright == 1, 1, -marked.astype(np.int16)).reshape(-1)
 
     def _doubted_sources(self) -> npt.NDArray[np.bool_]:
         """Flat: the cells `_suspected` holds for mirror images, as of the last REFERENCE_EVERY scans
