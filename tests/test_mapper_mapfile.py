@@ -156,6 +156,7 @@ def test_where_in_its_cells_the_glass_aware_map_saw_echoes_survives_a_save(tmp_p
     fresh = GlassAwareMapper(spec, MapperConfig())
     assert not {"hit_mask", "hit_dirs"} & set(restore_mapper(fresh, back))
     assert np.array_equal(fresh.hit_mask, m.hit_mask) and np.array_equal(fresh.hit_dirs, m.hit_dirs)
+    assert np.array_equal(fresh.surface_mask(), m.surface_mask())  # obstacles placed as before
     del back["hit_mask"], back["hit_dirs"]  # a save from before the layers: the squares, no complaint
     older = GlassAwareMapper(spec, MapperConfig())
     restore_mapper(older, back)

@@ -799,11 +799,12 @@ class GlassAwareMapper:
             return -math.inf
         return self._reference - d * self.glass.rssi_counts_per_decade
 
-    def echoes_restored(self) -> None:
+    def echoes_restored(self, bright_saved: bool) -> None:
         """`echo_statistics` were written from a save, which keeps the marks, not their scores: each
         bright sub-square counts as one echo that was not faint, each other marked one as one that was.
-        A save made before the bright marks were kept has none: all its marks count as bright."""
-        if not self._bright_mask.any():
+        A save made before the bright marks were kept (`bright_saved` false) has none: all its marks
+        count as bright, as the mapper that saved it placed them."""
+        if not bright_saved:
             self._bright_mask[:] = self._hit_mask
         shifts = np.arange(mirror.SUB * mirror.SUB, dtype=np.uint16)
         bright = (self._bright_mask[:, None] >> shifts) & 1

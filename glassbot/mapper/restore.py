@@ -31,5 +31,6 @@ def restore_mapper(
         saved = layers.get(name)
         if saved is not None and saved.shape == mapper.spec.shape:
             where[...] = saved
-    mapper.echoes_restored()
+    saved_bright = layers.get("hit_bright_mask")
+    mapper.echoes_restored(saved_bright is not None and saved_bright.shape == mapper.spec.shape)
     return missing
