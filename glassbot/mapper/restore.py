@@ -27,10 +27,11 @@ def restore_mapper(
             missing.append(name)
     # The echoes' statistics (saves before them lack some: nowhere in their cells known, the planner
     # takes whole squares; no RSSI, every cell counts as specular, as with a device that sends none).
+    restored: set[str] = set()
     for name, where in mapper.echo_statistics().items():
         saved = layers.get(name)
         if saved is not None and saved.shape == mapper.spec.shape:
             where[...] = saved
-    saved_bright = layers.get("hit_bright_mask")
-    mapper.echoes_restored(saved_bright is not None and saved_bright.shape == mapper.spec.shape)
+            restored.add(name)
+    mapper.echoes_restored("hit_bright_mask" in restored)
     return missing
