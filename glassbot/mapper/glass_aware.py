@@ -794,10 +794,14 @@ class GlassAwareMapper:
     def _faint_below(self, use_rssi: bool) -> float:
         """The normalised RSSI under which an echo is as faint as a suspected ghost (`_faint`), by the
         latest reference; -inf (none is) without RSSI or a reference yet."""
-        d = self.glass.suspect_rssi_decades
-        if not use_rssi or self._reference is None or d <= 0.0:
+        return self._under_reference(self.glass.suspect_rssi_decades) if use_rssi else -math.inf
+
+    def _under_reference(self, decades: float) -> float:
+        """The normalised RSSI `decades` under the latest reference; -inf (nothing is under it) for
+        a figure ≤ 0 or with no reference yet."""
+        if self._reference is None or decades <= 0.0:
             return -math.inf
-        return self._reference - d * self.glass.rssi_counts_per_decade
+        return self._reference - decades * self.glass.rssi_counts_per_decade
 
     def echoes_restored(self, bright_saved: bool) -> None:
         """`echo_statistics` were written from a save, which keeps the marks, not their scores: each
@@ -963,12 +967,9 @@ class GlassAwareMapper:
         if not g.rssi:
             return tuple(none for _ in decades)
         mean = self._mean_rssi()
-        reference = self._reference_rssi(mean)
-        if reference is None:
+        if self._reference_rssi(mean) is None:
             return tuple(none for _ in decades)
         # A weak echo seen from nearby is a surface: a dusty pane's own faint echo is seen from where
         # the robot passes it, a ghost always from at least the way to the glass and back.
         judged = (self._rcount >= SUSPECT_MIN_ECHOES) & (self._nearest > g.suspect_min_range_m)
-        return tuple(
-            judged & (mean < reference - d * g.rssi_counts_per_decade) if d > 0.0 else none for d in decades
-        )
+        return tuple(judged & (mean < self._under_reference(d)) for d in decades)
